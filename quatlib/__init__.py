@@ -1,0 +1,52 @@
+"""quatlib: unit quaternions from rotation matrices by algorithm E.2.3 (Horn 1987).
+
+The course pack's one shared module, after the Manual of Photogrammetry,
+Appendix E.2.3 ("Derivation of the Unit Quaternion Corresponding to a Rotation
+Matrix"); equation numbers (E-35 ... E-43) are the homework's.
+
+Conventions, stated once
+------------------------
+- A quaternion is ``q = (q_s, q_i, q_j, q_k)``, **scalar first**, last axis of an array.
+- A rotation matrix acts on column vectors, **active**: ``v' = M @ v``, the same as the
+  quaternion product ``q v q*``. Its columns are the images of X, Y, Z.
+- So ``m32 = 2(q_j q_k + q_s q_i)`` and ``m32 - m23 = 4 q_s q_i`` (E-43);
+  entries are named ``m11 ... m33`` from 1, and indexed ``M[0, 0] ... M[2, 2]`` from 0.
+- Angles are in radians; a positive angle turns counterclockwise looking down the axis.
+- Every function takes one item or a stack, ``(..., 3, 3)`` or ``(..., 4)``, keeps the
+  leading shape, and accepts integers. Bad input raises ``ValueError`` naming the item.
+- ``q`` and ``-q`` are the same rotation; `from_matrix` returns the one whose pivot
+  component is positive.
+
+Examples
+--------
+>>> import quatlib as ql
+>>> M = [[0, 1, 0], [0, 0, 1], [1, 0, 0]]          # Example ① of the homework
+>>> ql.pivot_terms(M)
+array([1., 1., 1., 1.])
+>>> ql.from_matrix(M)
+array([ 0.5, -0.5, -0.5, -0.5])
+"""
+
+from . import symbolic
+from .cube import KINDS, cube_kinds, cube_names, cube_rotations, from_axis_images, signed_permutations
+from .plots import plot_pivot_terms, plot_terms_vs_angle, plot_triad
+from .relations import COMPONENTS
+from .rotation import (
+    TOL,
+    SingularityError,
+    choose_pivot,
+    from_axis_angle,
+    from_matrix,
+    pivot_terms,
+    relation_matrix,
+    to_axis_angle,
+    to_matrix,
+)
+
+__all__ = [
+    "COMPONENTS", "KINDS", "TOL", "SingularityError",
+    "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "from_axis_angle",
+    "from_axis_images", "from_matrix", "pivot_terms", "plot_pivot_terms",
+    "plot_terms_vs_angle", "plot_triad", "relation_matrix", "signed_permutations",
+    "symbolic", "to_axis_angle", "to_matrix",
+]

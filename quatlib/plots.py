@@ -1,0 +1,106 @@
+"""Plot helpers: each draws on the matplotlib ``ax`` it is given and returns it.
+
+They change no global state (no pyplot, no rcParams); make the figure yourself,
+e.g. ``fig, ax = plt.subplots(layout="constrained")``.
+"""
+
+import textwrap
+
+import numpy as np
+
+from .relations import COMPONENTS
+from .rotation import _as_rotation, choose_pivot, pivot_terms, TOL
+
+COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+"""One colour per component q_s, q_i, q_j, q_k, the same in every plot."""
+
+AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
+"""Colours of the images of X, Y, Z."""
+
+TERM_LABELS = tuple(f"$4{c}^2$" for c in COMPONENTS)
+
+
+def _title(ax, title):
+    if title is not None:
+        ax.set_title(textwrap.fill(title, 20), fontsize="small")
+
+
+def plot_triad(ax, M, *, title=None):
+    """Draw where rotation M sends the axes: arrows X', Y', Z' over the dashed x, y, z.
+
+    ``ax`` must be 3D: ``plt.subplots(subplot_kw={"projection": "3d"})``.
+    """
+    if getattr(ax, "name", None) != "3d":
+        raise ValueError("plot_triad needs 3D axes, e.g. "
+                         f"plt.subplots(subplot_kw={{'projection': '3d'}}); got {type(ax).__name__}")
+    M = _as_rotation(M, TOL)
+    if M.ndim != 2:
+        raise ValueError(f"plot_triad draws one matrix, shape (3, 3); got shape {M.shape}")
+    for j, (color, name) in enumerate(zip(AXIS_COLORS, "XYZ")):
+        e = np.eye(3)[j]
+        ax.plot(*np.stack([0 * e, e]).T, color="0.6", linestyle="--", linewidth=0.8)
+        ax.quiver(0, 0, 0, *M[:, j], color=color, linewidth=2, arrow_length_ratio=0.25)
+        ax.text(*(1.3 * M[:, j]), f"{name}'", color=color, ha="center", va="center",
+                fontsize="small")
+    ax.set(xlim=(-1, 1), ylim=(-1, 1), zlim=(-1, 1), xticks=[], yticks=[], zticks=[])
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=20, azim=30)
+    _title(ax, title)
+    return ax
+
+
+def plot_pivot_terms(ax, M, *, title=None):
+    """Bar chart of the four E-42 terms of one rotation M, the pivot highlighted.
+
+    The pivot's bar is solid with a black edge; bars that tie with it but lose
+    the tie (ties go to the first) are hatched; the rest are pale.
+    """
+    terms = pivot_terms(M)
+    if terms.ndim != 1:
+        raise ValueError(f"plot_pivot_terms draws one matrix, shape (3, 3); got a stack "
+                         f"of shape {terms.shape[:-1]}")
+    p = choose_pivot(terms)
+    bars = ax.bar(range(4), terms, color=COMPONENT_COLORS, edgecolor="black", linewidth=0)
+    for r, bar in enumerate(bars):
+        if r == p:
+            bar.set_linewidth(1.5)
+        elif terms[r] == terms[p]:
+            bar.set_hatch("///")
+            bar.set_alpha(0.45)
+        else:
+            bar.set_alpha(0.3)
+    ax.bar_label(bars, fmt="%.3g", fontsize="x-small")
+    ax.set(xticks=range(4), xticklabels=TERM_LABELS, ylim=(0, 4.6), yticks=range(5))
+    ax.tick_params(labelsize="x-small")
+    _title(ax, title)
+    return ax
+
+
+def plot_terms_vs_angle(ax, angles, terms):
+    """The four E-42 terms along a sweep of rotation angles, shaded by which is the pivot.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    angles : array_like, shape (n,)
+        Rotation angles in radians (plotted in degrees).
+    terms : array_like, shape (n, 4)
+        The E-42 terms at each angle, as from `quatlib.pivot_terms`.
+    """
+    degrees = np.degrees(np.asarray(angles, dtype=float))
+    terms = np.asarray(terms, dtype=float)
+    if terms.shape != degrees.shape + (4,) or degrees.ndim != 1:
+        raise ValueError(f"expected angles of shape (n,) and terms of shape (n, 4); got "
+                         f"{degrees.shape} and {terms.shape}")
+    pivots = choose_pivot(terms)
+    runs = np.flatnonzero(np.diff(pivots)) + 1
+    for start, stop in zip(np.r_[0, runs], np.r_[runs, len(degrees) - 1]):
+        ax.axvspan(degrees[start], degrees[stop], color=COMPONENT_COLORS[pivots[start]],
+                   alpha=0.12, linewidth=0)
+    for r in range(4):
+        ax.plot(degrees, terms[:, r], color=COMPONENT_COLORS[r], label=TERM_LABELS[r])
+    ax.axhline(1, color="0.4", linestyle=":", linewidth=1)
+    ax.set(xlim=(degrees[0], degrees[-1]), ylim=(0, 4.2),
+           xlabel=r"rotation angle $\theta$ (degrees)", ylabel="E-42 term")
+    ax.legend(loc="upper center", ncols=4, fontsize="small")
+    return ax

@@ -1,0 +1,373 @@
+"""Algorithm E.2.3 (Horn 1987) and its inverse, on one item or a stack.
+
+Every public function checks its input once, here, and raises ``ValueError``
+saying what it expected, what came, and which item of a stack it was.
+"""
+
+import numpy as np
+
+from .relations import COMPONENTS, relation_entries, rotation_entries
+
+TOL = 1e-6
+"""Default tolerance: accepts a matrix printed to 8 digits, like Example E-4."""
+
+
+class SingularityError(ZeroDivisionError):
+    """A forced pivot q_p whose E-42 term 4q_p² is not positive: E-43 would divide by zero.
+
+    ``items`` lists the items of the stack that failed (``[()]`` for a single matrix).
+    """
+
+    def __init__(self, message, items):
+        super().__init__(message)
+        self.items = items
+
+
+# --- validation at the public boundary -------------------------------------------
+
+def _items(bad):
+    """Indices of the True entries of a mask over the stack: ints for a 1-D stack."""
+    idx = [tuple(int(k) for k in i) for i in np.argwhere(bad)]
+    return [i[0] for i in idx] if bad.ndim == 1 else idx
+
+
+def _where(bad):
+    """Say which items of a stack a mask picks: 'the input', 'item 3', 'items 3, 7 (2 of 24)'."""
+    if bad.ndim == 0:
+        return "the input"
+    idx = _items(bad)
+    if len(idx) == 1:
+        return f"item {idx[0]}"
+    shown = ", ".join(map(str, idx[:6])) + (", ..." if len(idx) > 6 else "")
+    return f"items {shown} ({len(idx)} of {bad.size})"
+
+
+def _first(a, bad, tail):
+    """The first flagged item of a stack, as an array of shape ``tail``."""
+    return a[tuple(np.argwhere(bad)[0])] if bad.ndim else a.reshape(tail)
+
+
+def _as_array(x, what, tail):
+    """``x`` as float64 of shape ``(..., *tail)`` with finite entries, or ValueError."""
+    expected = f"{what}, shape {tail}, or a stack of them, shape (..., {', '.join(map(str, tail))})"
+    if not tail:
+        expected = f"{what} (a number or an array of them)"
+    try:
+        a = np.asarray(x)
+        if a.dtype == object:
+            a = a.astype(np.float64)
+    except (ValueError, TypeError):
+        raise ValueError(f"expected {expected}; got a {type(x).__name__} that is not "
+                         "a rectangular array of numbers") from None
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"expected {expected} of real numbers; got dtype {a.dtype}")
+    if a.shape[a.ndim - len(tail):] != tail:
+        raise ValueError(f"expected {expected}; got shape {a.shape}")
+    a = a.astype(np.float64)
+    bad = ~np.isfinite(a).all(axis=tuple(range(-len(tail), 0)))
+    if bad.any():
+        raise ValueError(f"expected {what} with finite entries; {_where(bad)} is "
+                         f"{_first(a, bad, tail)}")
+    return a
+
+
+def _check_tol(tol):
+    if not (isinstance(tol, (int, float, np.floating, np.integer)) and 0 <= tol < np.inf):
+        raise ValueError(f"expected tol to be a number >= 0; got {tol!r}")
+
+
+def _as_rotation(M, tol):
+    """``M`` as float64 (..., 3, 3), orthogonal within ``tol`` and with det +1, or ValueError."""
+    _check_tol(tol)
+    M = _as_array(M, "a 3×3 rotation matrix", (3, 3))
+    err = np.abs(M @ np.swapaxes(M, -1, -2) - np.eye(3)).max(axis=(-2, -1), initial=0)
+    bad = err > tol
+    if bad.any():
+        raise ValueError(
+            f"expected a rotation matrix (M Mᵀ = I within tol={tol:g}); {_where(bad)} is "
+            f"off by max |M Mᵀ - I| = {err[bad].max():.3g}:\n{_first(M, bad, (3, 3))}")
+    det = np.linalg.det(M)
+    bad = det < 0
+    if bad.any():
+        raise ValueError(
+            f"expected a rotation (det M = +1); {_where(bad)} has det M = -1: "
+            f"a reflection, not a rotation:\n{_first(M, bad, (3, 3))}")
+    return M
+
+
+def _as_quaternion(q, tol):
+    """``q`` as float64 (..., 4) with |q| = 1 within ``tol``, or ValueError."""
+    _check_tol(tol)
+    q = _as_array(q, "a quaternion (q_s, q_i, q_j, q_k)", (4,))
+    norm = np.linalg.norm(q, axis=-1)
+    bad = np.abs(norm - 1) > tol
+    if bad.any():
+        raise ValueError(
+            f"expected a unit quaternion (|q| = 1 within tol={tol:g}); {_where(bad)} has "
+            f"|q| = {norm[bad].flat[0]:.6g}: {_first(q, bad, (4,))}")
+    return q
+
+
+def _check_pivot(pivot):
+    if isinstance(pivot, bool) or not isinstance(pivot, (int, np.integer)) or not 0 <= pivot <= 3:
+        raise ValueError(f"expected pivot=None or 0, 1, 2, 3 (for {', '.join(COMPONENTS)}); "
+                         f"got {pivot!r}")
+    return int(pivot)
+
+
+def _stack(nested):
+    """Nested r×c tuples of arrays of shape (...) -> one array (..., r, c)."""
+    return np.moveaxis(np.array(nested), (0, 1), (-2, -1))
+
+
+# --- E-42 and E-43 -------------------------------------------------------------------
+
+def relation_matrix(M, *, tol=TOL):
+    """The symmetric ``K = 4 q qᵀ`` of rotation matrix M: E-42 on its diagonal, E-43 off it.
+
+    Parameters
+    ----------
+    M : array_like, shape (..., 3, 3)
+        Rotation matrices (orthogonal within ``tol``, det +1). Integers are fine.
+    tol : float
+        Largest accepted entry of ``|M Mᵀ - I|``.
+
+    Returns
+    -------
+    K : ndarray, shape (..., 4, 4)
+        ``K[p, p] = 4 q_p²`` (E-42) and ``K[p, r] = 4 q_p q_r`` (E-43), components
+        ordered (q_s, q_i, q_j, q_k).
+
+    Examples
+    --------
+    A quarter-turn about +z: only q_s and q_k are nonzero, and ``4 q_s q_k = m21 - m12 = 2``.
+
+    >>> relation_matrix([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
+    array([[2., 0., 0., 2.],
+           [0., 0., 0., 0.],
+           [0., 0., 0., 0.],
+           [2., 0., 0., 2.]])
+    """
+    M = _as_rotation(M, tol)
+    return _stack(relation_entries(np.moveaxis(M, (-2, -1), (0, 1))))
+
+
+def pivot_terms(M, *, tol=TOL):
+    """The four E-42 terms ``(4q_s², 4q_i², 4q_j², 4q_k²)`` of rotation matrix M.
+
+    They always sum to 4 (the m's cancel), so the largest is at least 1: the pivot
+    of algorithm E.2.3 is never zero.
+
+    Parameters
+    ----------
+    M : array_like, shape (..., 3, 3)
+        Rotation matrices.
+    tol : float
+        Largest accepted entry of ``|M Mᵀ - I|``.
+
+    Returns
+    -------
+    terms : ndarray, shape (..., 4)
+
+    Examples
+    --------
+    Example ① of the homework: ``4q_s² = 1 + m11 + m22 + m33 = 1 + 0 + 0 + 0 = 1``, and so on.
+
+    >>> pivot_terms([[0, 1, 0], [0, 0, 1], [1, 0, 0]])
+    array([1., 1., 1., 1.])
+    """
+    return np.diagonal(relation_matrix(M, tol=tol), axis1=-2, axis2=-1).copy()
+
+
+def choose_pivot(terms):
+    """Which component algorithm E.2.3 takes the root of: the largest E-42 term.
+
+    Ties go to the first (q_s, then q_i, q_j, q_k), as the homework does
+    ("all the same, choose 1st one").
+
+    Parameters
+    ----------
+    terms : array_like, shape (..., 4)
+        E-42 terms, as from `pivot_terms`.
+
+    Returns
+    -------
+    pivot : ndarray of int, shape (...)
+        0 for q_s, 1 for q_i, 2 for q_j, 3 for q_k.
+
+    Examples
+    --------
+    >>> choose_pivot([[1, 1, 1, 1], [0, 2, 2, 0]])
+    array([0, 1])
+    """
+    return np.argmax(_as_array(terms, "four E-42 terms", (4,)), axis=-1)
+
+
+# --- the conversions -------------------------------------------------------------------
+
+def from_matrix(M, *, pivot=None, tol=TOL):
+    """The unit quaternion of rotation matrix M, by algorithm E.2.3 (Horn 1987).
+
+    Compute the four E-42 terms, take the largest (ties: the first), take its
+    positive root ``q_p = sqrt(4q_p²) / 2``, then the other three components from
+    the three E-43 relations that contain q_p: ``q_r = (4 q_p q_r) / (4 q_p)``.
+
+    Parameters
+    ----------
+    M : array_like, shape (..., 3, 3)
+        Rotation matrices (orthogonal within ``tol``, det +1). Integers are fine.
+    pivot : {None, 0, 1, 2, 3}, optional
+        Force component ``pivot`` as the pivot instead of the largest;
+        ``pivot=0`` is the "always q_s" method.
+    tol : float
+        Largest accepted entry of ``|M Mᵀ - I|``.
+
+    Returns
+    -------
+    q : ndarray, shape (..., 4)
+        ``(q_s, q_i, q_j, q_k)`` with the pivot component positive.
+        ``q`` and ``-q`` are the same rotation (E-39 is quadratic in q).
+
+    Raises
+    ------
+    ValueError
+        If M is not a stack of rotation matrices.
+    SingularityError
+        If a forced pivot has ``4q_p² <= 0`` for some item: E-43 would divide by zero.
+
+    Examples
+    --------
+    Example ① of the homework (all four terms tie at 1, so q_s is the pivot):
+
+    >>> from_matrix([[0, 1, 0], [0, 0, 1], [1, 0, 0]])
+    array([ 0.5, -0.5, -0.5, -0.5])
+
+    A half-turn about +x has 4q_s² = 0: pivoting picks q_i, forcing q_s fails.
+
+    >>> from_matrix([[1, 0, 0], [0, -1, 0], [0, 0, -1]])
+    array([0., 1., 0., 0.])
+    >>> from_matrix([[1, 0, 0], [0, -1, 0], [0, 0, -1]], pivot=0)
+    Traceback (most recent call last):
+    ...
+    quatlib.rotation.SingularityError: pivot=0 forces q_s, but 4q_s² = 0 (E-42) for the input: cannot divide by q_s
+    """
+    K = relation_matrix(M, tol=tol)
+    terms = np.diagonal(K, axis1=-2, axis2=-1)
+    if pivot is None:
+        p = choose_pivot(terms)
+    else:
+        p = np.full(terms.shape[:-1], _check_pivot(pivot))
+        bad = ~(terms[..., pivot] > 0)
+        if bad.any():
+            name = COMPONENTS[pivot]
+            raise SingularityError(
+                f"pivot={pivot} forces {name}, but 4{name}² = {terms[..., pivot][bad].flat[0]:.3g} "
+                f"(E-42) for {_where(bad)}: cannot divide by {name}",
+                _items(bad) if bad.ndim else [()])
+    p = np.asarray(p)[..., None]
+    root = np.sqrt(np.take_along_axis(terms, p, axis=-1)) / 2            # q_p > 0
+    q = np.take_along_axis(K, p[..., None], axis=-2)[..., 0, :] / (4 * root)  # E-43 row
+    np.put_along_axis(q, p, root, axis=-1)
+    return q
+
+
+def to_matrix(q, *, tol=TOL):
+    """The rotation matrix R(q) of unit quaternion q (E-39), so that ``v' = R(q) @ v``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        ``(q_s, q_i, q_j, q_k)``, unit within ``tol``; it is normalized, so R(q) is
+        orthogonal to rounding.
+    tol : float
+        Largest accepted ``| |q| - 1 |``.
+
+    Returns
+    -------
+    M : ndarray, shape (..., 3, 3)
+
+    Examples
+    --------
+    >>> to_matrix([0.5, -0.5, -0.5, -0.5])   # Example ① back again
+    array([[0., 1., 0.],
+           [0., 0., 1.],
+           [1., 0., 0.]])
+    """
+    q = _as_quaternion(q, tol)
+    n2 = np.sum(q * q, axis=-1)[..., None, None]
+    return _stack(rotation_entries(*np.moveaxis(q, -1, 0))) / n2
+
+
+def from_axis_angle(axis, angle):
+    """The unit quaternion of a rotation by ``angle`` (radians) about ``axis`` (E-35, E-36).
+
+    ``q_s = cos(θ/2)`` and ``(q_i, q_j, q_k) = sin(θ/2) · axis / |axis|``; a positive
+    angle turns counterclockwise looking down the axis (right-hand rule).
+
+    Parameters
+    ----------
+    axis : array_like, shape (..., 3)
+        Rotation axes; any nonzero length.
+    angle : array_like, shape (...)
+        Angles in radians; broadcast against the axes.
+
+    Returns
+    -------
+    q : ndarray, shape (..., 4)
+
+    Examples
+    --------
+    >>> from_axis_angle([0, 0, 2], np.pi / 3)
+    array([0.8660254, 0.       , 0.       , 0.5      ])
+    """
+    axis = _as_array(axis, "an axis (x, y, z)", (3,))
+    angle = _as_array(angle, "an angle in radians", ())
+    try:
+        np.broadcast_shapes(axis.shape[:-1], angle.shape)
+    except ValueError:
+        raise ValueError(f"expected axes (..., 3) and angles (...) with leading shapes that "
+                         f"broadcast; got axis shape {axis.shape} and angle shape "
+                         f"{angle.shape}") from None
+    norm = np.linalg.norm(axis, axis=-1)
+    bad = norm == 0
+    if bad.any():
+        raise ValueError(f"expected a nonzero axis; {_where(bad)} is (0, 0, 0)")
+    half = angle[..., None] / 2
+    vector = np.sin(half) * axis / norm[..., None]
+    return np.concatenate([np.broadcast_to(np.cos(half), vector.shape[:-1] + (1,)), vector],
+                          axis=-1)
+
+
+def to_axis_angle(q, *, tol=TOL):
+    """Axis and angle of unit quaternion q: the inverse of `from_axis_angle` (E-35, E-36).
+
+    ``angle = 2 atan2(|(q_i, q_j, q_k)|, q_s)`` lies in [0, 2π], and
+    ``axis = (q_i, q_j, q_k) / sin(angle/2)``. So ``-q`` gives ``2π - angle`` about
+    ``-axis``: the same rotation. With no rotation (``q = ±(1, 0, 0, 0)``) the axis
+    is undefined; it is returned as +x, ``(1, 0, 0)``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions (within ``tol``).
+    tol : float
+        Largest accepted ``| |q| - 1 |``.
+
+    Returns
+    -------
+    axis : ndarray, shape (..., 3)
+        Unit vectors.
+    angle : ndarray, shape (...)
+        Radians, in [0, 2π].
+
+    Examples
+    --------
+    >>> axis, angle = to_axis_angle([0.5, -0.5, -0.5, -0.5])   # Example ①
+    >>> print(np.degrees(angle).round(9), (axis * np.sqrt(3)).round(9))
+    120.0 [-1. -1. -1.]
+    """
+    q = _as_quaternion(q, tol)
+    vector = q[..., 1:]
+    s = np.linalg.norm(vector, axis=-1)[..., None]
+    axis = np.where(s > 0, vector / np.where(s > 0, s, 1), [1.0, 0.0, 0.0])
+    return axis, 2 * np.arctan2(s[..., 0], q[..., 0])
