@@ -154,7 +154,8 @@ def from_axis_images(images):
     for index, label in np.ndenumerate(labels):
         match = _LABEL.fullmatch(label) if isinstance(label, str) else None
         if match is None:
-            where = f"item {index[:-1]}, " if len(index) > 1 else ""
+            item = index[:-1] if len(index) > 2 else index[0]
+            where = f"item {item}, " if len(index) > 1 else ""
             raise ValueError(f"expected an axis label like '+x', '-y' or 'z'; got {label!r} "
                              f"({where}image of {'XYZ'[index[-1]]})")
         sign, axis = match.groups()

@@ -9,7 +9,7 @@ import textwrap
 import numpy as np
 
 from .relations import COMPONENTS
-from .rotation import _as_rotation, choose_pivot, pivot_terms, TOL
+from .rotation import TOL, _as_rotation, choose_pivot, from_matrix, pivot_terms, to_axis_angle
 
 COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 """One colour per component q_s, q_i, q_j, q_k, the same in every plot."""
@@ -28,7 +28,8 @@ def _title(ax, title):
 def plot_triad(ax, M, *, title=None):
     """Draw where rotation M sends the axes: arrows X', Y', Z' over the dashed x, y, z.
 
-    ``ax`` must be 3D: ``plt.subplots(subplot_kw={"projection": "3d"})``.
+    The rotation axis is the thin black line. ``ax`` must be 3D:
+    ``plt.subplots(subplot_kw={"projection": "3d"})``.
     """
     if getattr(ax, "name", None) != "3d":
         raise ValueError("plot_triad needs 3D axes, e.g. "
@@ -36,6 +37,9 @@ def plot_triad(ax, M, *, title=None):
     M = _as_rotation(M, TOL)
     if M.ndim != 2:
         raise ValueError(f"plot_triad draws one matrix, shape (3, 3); got shape {M.shape}")
+    axis, angle = to_axis_angle(from_matrix(M))
+    if angle > 0:
+        ax.plot(*np.stack([-1.2 * axis, 1.2 * axis]).T, color="black", linewidth=0.8)
     for j, (color, name) in enumerate(zip(AXIS_COLORS, "XYZ")):
         e = np.eye(3)[j]
         ax.plot(*np.stack([0 * e, e]).T, color="0.6", linestyle="--", linewidth=0.8)
@@ -100,7 +104,9 @@ def plot_terms_vs_angle(ax, angles, terms):
     for r in range(4):
         ax.plot(degrees, terms[:, r], color=COMPONENT_COLORS[r], label=TERM_LABELS[r])
     ax.axhline(1, color="0.4", linestyle=":", linewidth=1)
+    ax.text(degrees[-1], 1, "the largest term is never below 1 ", ha="right", va="bottom",
+            color="0.4", fontsize="small")
     ax.set(xlim=(degrees[0], degrees[-1]), ylim=(0, 4.2),
-           xlabel=r"rotation angle $\theta$ (degrees)", ylabel="E-42 term")
+           xlabel=r"rotation angle $\theta$ (degrees)", ylabel=r"E-42 term $4q^2$")
     ax.legend(loc="upper center", ncols=4, fontsize="small")
     return ax

@@ -31,27 +31,27 @@ def _items(bad):
     return [i[0] for i in idx] if bad.ndim == 1 else idx
 
 
-def _where(bad):
-    """Say which items of a stack a mask picks: 'the input', 'item 3', 'items 3, 7 (2 of 24)'."""
+def _where(bad, stack=None):
+    """Say where a mask over the stack is True: 'in the input', 'in item 3',
+    'in items 3, 7 (2 of 24)'; followed by the first such item of ``stack`` if given."""
     if bad.ndim == 0:
-        return "the input"
-    idx = _items(bad)
-    if len(idx) == 1:
-        return f"item {idx[0]}"
-    shown = ", ".join(map(str, idx[:6])) + (", ..." if len(idx) > 6 else "")
-    return f"items {shown} ({len(idx)} of {bad.size})"
-
-
-def _first(a, bad, tail):
-    """The first flagged item of a stack, as an array of shape ``tail``."""
-    return a[tuple(np.argwhere(bad)[0])] if bad.ndim else a.reshape(tail)
+        text, first = "in the input", ()
+    else:
+        idx = _items(bad)
+        first = tuple(np.argwhere(bad)[0])
+        text = f"in item {idx[0]}"
+        if len(idx) > 1:
+            shown = ", ".join(map(str, idx[:6])) + (", ..." if len(idx) > 6 else "")
+            text = f"in items {shown} ({len(idx)} of {bad.size})"
+            if stack is not None:
+                text += f"; item {idx[0]} is"
+    return text if stack is None else f"{text}:\n{stack[first]}"
 
 
 def _as_array(x, what, tail):
     """``x`` as float64 of shape ``(..., *tail)`` with finite entries, or ValueError."""
-    expected = f"{what}, shape {tail}, or a stack of them, shape (..., {', '.join(map(str, tail))})"
-    if not tail:
-        expected = f"{what} (a number or an array of them)"
+    expected = (f"{what} (shape {tail}) or a stack of them (shape (..., {', '.join(map(str, tail))}))"
+                if tail else f"{what} (a number or an array of them)")
     try:
         a = np.asarray(x)
         if a.dtype == object:
@@ -59,15 +59,17 @@ def _as_array(x, what, tail):
     except (ValueError, TypeError):
         raise ValueError(f"expected {expected}; got a {type(x).__name__} that is not "
                          "a rectangular array of numbers") from None
-    if a.dtype.kind not in "iuf":
-        raise ValueError(f"expected {expected} of real numbers; got dtype {a.dtype}")
+    if a.dtype.kind not in "iuf" or (a.ndim == 0 and x is None):
+        raise ValueError(f"expected {expected}, in real numbers; got {x!r}" if a.ndim == 0 else
+                         f"expected {expected}, in real numbers; got an array of dtype {a.dtype}")
     if a.shape[a.ndim - len(tail):] != tail:
-        raise ValueError(f"expected {expected}; got shape {a.shape}")
+        got = f"{x!r}" if a.ndim == 0 else f"shape {a.shape}"
+        raise ValueError(f"expected {expected}; got {got}")
     a = a.astype(np.float64)
     bad = ~np.isfinite(a).all(axis=tuple(range(-len(tail), 0)))
     if bad.any():
-        raise ValueError(f"expected {what} with finite entries; {_where(bad)} is "
-                         f"{_first(a, bad, tail)}")
+        raise ValueError(f"expected {what} with finite entries; got NaN or infinity "
+                         f"{_where(bad, a)}")
     return a
 
 
@@ -84,14 +86,14 @@ def _as_rotation(M, tol):
     bad = err > tol
     if bad.any():
         raise ValueError(
-            f"expected a rotation matrix (M Mᵀ = I within tol={tol:g}); {_where(bad)} is "
-            f"off by max |M Mᵀ - I| = {err[bad].max():.3g}:\n{_first(M, bad, (3, 3))}")
+            f"expected a rotation matrix (M Mᵀ = I within tol={tol:g}); got max |M Mᵀ - I| "
+            f"= {err[bad].flat[0]:.3g} {_where(bad, M)}")
     det = np.linalg.det(M)
     bad = det < 0
     if bad.any():
         raise ValueError(
-            f"expected a rotation (det M = +1); {_where(bad)} has det M = -1: "
-            f"a reflection, not a rotation:\n{_first(M, bad, (3, 3))}")
+            f"expected a rotation (det M = +1); got det M = -1, a reflection, not a rotation, "
+            f"{_where(bad, M)}")
     return M
 
 
@@ -103,8 +105,8 @@ def _as_quaternion(q, tol):
     bad = np.abs(norm - 1) > tol
     if bad.any():
         raise ValueError(
-            f"expected a unit quaternion (|q| = 1 within tol={tol:g}); {_where(bad)} has "
-            f"|q| = {norm[bad].flat[0]:.6g}: {_first(q, bad, (4,))}")
+            f"expected a unit quaternion (|q| = 1 within tol={tol:g}); got |q| = "
+            f"{norm[bad].flat[0]:.6g} {_where(bad, q)}")
     return q
 
 
@@ -249,7 +251,7 @@ def from_matrix(M, *, pivot=None, tol=TOL):
     >>> from_matrix([[1, 0, 0], [0, -1, 0], [0, 0, -1]], pivot=0)
     Traceback (most recent call last):
     ...
-    quatlib.rotation.SingularityError: pivot=0 forces q_s, but 4q_s² = 0 (E-42) for the input: cannot divide by q_s
+    quatlib.rotation.SingularityError: pivot=0 forces q_s, but 4q_s² = 0 (E-42) in the input: cannot divide by q_s
     """
     K = relation_matrix(M, tol=tol)
     terms = np.diagonal(K, axis1=-2, axis2=-1)
@@ -262,7 +264,7 @@ def from_matrix(M, *, pivot=None, tol=TOL):
             name = COMPONENTS[pivot]
             raise SingularityError(
                 f"pivot={pivot} forces {name}, but 4{name}² = {terms[..., pivot][bad].flat[0]:.3g} "
-                f"(E-42) for {_where(bad)}: cannot divide by {name}",
+                f"(E-42) {_where(bad)}: cannot divide by {name}",
                 _items(bad) if bad.ndim else [()])
     p = np.asarray(p)[..., None]
     root = np.sqrt(np.take_along_axis(terms, p, axis=-1)) / 2            # q_p > 0
@@ -331,7 +333,7 @@ def from_axis_angle(axis, angle):
     norm = np.linalg.norm(axis, axis=-1)
     bad = norm == 0
     if bad.any():
-        raise ValueError(f"expected a nonzero axis; {_where(bad)} is (0, 0, 0)")
+        raise ValueError(f"expected a nonzero axis; got (0, 0, 0) {_where(bad)}")
     half = angle[..., None] / 2
     vector = np.sin(half) * axis / norm[..., None]
     return np.concatenate([np.broadcast_to(np.cos(half), vector.shape[:-1] + (1,)), vector],
