@@ -55,11 +55,13 @@ def _as_array(x, what, tail):
     try:
         a = np.asarray(x)
         if a.dtype == object:
+            if any(v is None for v in a.flat):
+                raise TypeError("None is not a number")
             a = a.astype(np.float64)
     except (ValueError, TypeError):
-        raise ValueError(f"expected {expected}; got a {type(x).__name__} that is not "
-                         "a rectangular array of numbers") from None
-    if a.dtype.kind not in "iuf" or (a.ndim == 0 and x is None):
+        raise ValueError(f"expected {expected}; got {x!r:.80}, not a rectangular array "
+                         "of numbers") from None
+    if a.dtype.kind not in "iuf":
         raise ValueError(f"expected {expected}, in real numbers; got {x!r}" if a.ndim == 0 else
                          f"expected {expected}, in real numbers; got an array of dtype {a.dtype}")
     if a.shape[a.ndim - len(tail):] != tail:
@@ -74,7 +76,8 @@ def _as_array(x, what, tail):
 
 
 def _check_tol(tol):
-    if not (isinstance(tol, (int, float, np.floating, np.integer)) and 0 <= tol < np.inf):
+    if isinstance(tol, bool) or not (isinstance(tol, (int, float, np.floating, np.integer))
+                                     and 0 <= tol < np.inf):
         raise ValueError(f"expected tol to be a number >= 0; got {tol!r}")
 
 
@@ -115,6 +118,14 @@ def _check_pivot(pivot):
         raise ValueError(f"expected pivot=None or 0, 1, 2, 3 (for {', '.join(COMPONENTS)}); "
                          f"got {pivot!r}")
     return int(pivot)
+
+
+def _unit(v):
+    """``v / |v|`` and ``|v|`` over the last axis, safe from overflow and underflow; 0 stays 0."""
+    scale = np.abs(v).max(axis=-1, keepdims=True)
+    u = v / np.where(scale > 0, scale, 1)
+    length = np.linalg.norm(u, axis=-1, keepdims=True)
+    return u / np.where(length > 0, length, 1), (scale * length)[..., 0]
 
 
 def _stack(nested):
@@ -330,12 +341,12 @@ def from_axis_angle(axis, angle):
         raise ValueError(f"expected axes (..., 3) and angles (...) with leading shapes that "
                          f"broadcast; got axis shape {axis.shape} and angle shape "
                          f"{angle.shape}") from None
-    norm = np.linalg.norm(axis, axis=-1)
+    axis, norm = _unit(axis)
     bad = norm == 0
     if bad.any():
         raise ValueError(f"expected a nonzero axis; got (0, 0, 0) {_where(bad)}")
     half = angle[..., None] / 2
-    vector = np.sin(half) * axis / norm[..., None]
+    vector = np.sin(half) * axis
     return np.concatenate([np.broadcast_to(np.cos(half), vector.shape[:-1] + (1,)), vector],
                           axis=-1)
 
@@ -369,7 +380,6 @@ def to_axis_angle(q, *, tol=TOL):
     120.0 [-1. -1. -1.]
     """
     q = _as_quaternion(q, tol)
-    vector = q[..., 1:]
-    s = np.linalg.norm(vector, axis=-1)[..., None]
-    axis = np.where(s > 0, vector / np.where(s > 0, s, 1), [1.0, 0.0, 0.0])
-    return axis, 2 * np.arctan2(s[..., 0], q[..., 0])
+    axis, s = _unit(q[..., 1:])
+    axis = np.where(s[..., None] > 0, axis, [1.0, 0.0, 0.0])
+    return axis, 2 * np.arctan2(s, q[..., 0])

@@ -1,0 +1,96 @@
+"""Plot helpers draw on the ax they are given, return it, and touch no global state."""
+
+import matplotlib as mpl
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+import quatlib as ql
+from conftest import EXAMPLE_1, raises
+
+ANGLES = np.linspace(0, 2 * np.pi, 73)
+TERMS = ql.pivot_terms(ql.to_matrix(ql.from_axis_angle([1, 1, 1], ANGLES)))
+
+HELPERS = {   # name: (projection, draw on ax)
+    "plot_pivot_terms": (None, lambda ax: ql.plot_pivot_terms(ax, EXAMPLE_1, title="Example 1")),
+    "plot_triad": ("3d", lambda ax: ql.plot_triad(ax, EXAMPLE_1, title="Example 1")),
+    "plot_terms_vs_angle": (None, lambda ax: ql.plot_terms_vs_angle(ax, ANGLES, TERMS)),
+}
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    yield
+    plt.close("all")
+
+
+def axes(projection=None):
+    return plt.subplots(subplot_kw={"projection": projection})[1]
+
+
+@pytest.mark.parametrize("name", HELPERS)
+def test_helper_returns_its_ax_and_changes_no_global_state(name):
+    """Same ax back; rcParams and pyplot's figures as they were; and the figure renders."""
+    projection, draw = HELPERS[name]
+    ax = axes(projection)
+    rc, figures = dict(mpl.rcParams), plt.get_fignums()
+    assert draw(ax) is ax
+    assert dict(mpl.rcParams) == rc
+    assert plt.get_fignums() == figures
+    ax.figure.canvas.draw()
+
+
+def test_pivot_terms_example_1_pivot_solid_and_tied_losers_hatched():
+    """Example ①: four bars of height 1; bar 0 (the pivot) edged, bars 1-3 hatched."""
+    bars = ql.plot_pivot_terms(axes(), EXAMPLE_1).patches
+    assert_array_equal([bar.get_height() for bar in bars], [1, 1, 1, 1])
+    assert bars[0].get_linewidth() > 0 and not bars[0].get_hatch()
+    assert all(bar.get_hatch() for bar in bars[1:])
+
+
+def test_pivot_terms_without_tie_hatches_nothing():
+    """A quarter-turn about +z has terms (2, 0, 0, 2): q_s is the pivot, q_k hatched, no others."""
+    bars = ql.plot_pivot_terms(axes(), [[0, -1, 0], [1, 0, 0], [0, 0, 1]]).patches
+    assert_array_equal([bar.get_height() for bar in bars], [2, 0, 0, 2])
+    assert bars[0].get_linewidth() > 0
+    assert [bool(bar.get_hatch()) for bar in bars] == [False, False, False, True]
+    assert [bar.get_linewidth() for bar in bars[1:]] == [0, 0, 0]
+
+
+def test_triad_draws_three_arrows_and_three_dashed_axes():
+    """Three quivers X', Y', Z' over three dashed reference axes."""
+    ax = ql.plot_triad(axes("3d"), EXAMPLE_1)
+    assert len(ax.collections) == 3
+    assert sum(line.get_linestyle() == "--" for line in ax.lines) == 3
+    assert sorted(text.get_text() for text in ax.texts) == ["X'", "Y'", "Z'"]
+
+
+def test_terms_vs_angle_draws_the_four_terms():
+    """One line per E-42 term, with exactly the terms as data, and a legend of four."""
+    ax = ql.plot_terms_vs_angle(axes(), ANGLES, TERMS)
+    for r, label in enumerate(["$4q_s^2$", "$4q_i^2$", "$4q_j^2$", "$4q_k^2$"]):
+        (line,) = [line for line in ax.lines if line.get_label() == label]
+        assert_array_equal(line.get_ydata(), TERMS[:, r])
+        assert_array_equal(line.get_xdata(), np.degrees(ANGLES))
+    assert len(ax.get_legend().get_texts()) == 4
+
+
+def test_triad_rejects_2d_axes():
+    """plot_triad on ordinary axes says it needs 3D axes, and how to make them."""
+    with raises("3D axes", "projection"):
+        ql.plot_triad(axes(), EXAMPLE_1)
+
+
+@pytest.mark.parametrize("name", ["plot_pivot_terms", "plot_triad"])
+def test_one_matrix_helpers_reject_a_stack(name):
+    """plot_pivot_terms and plot_triad draw one matrix, not a stack."""
+    projection = HELPERS[name][0]
+    with raises("one matrix", "(2,"):
+        getattr(ql, name)(axes(projection), [EXAMPLE_1, EXAMPLE_1])
+
+
+def test_terms_vs_angle_rejects_mismatched_shapes():
+    """73 angles need 73 rows of four terms."""
+    with raises("(n,)", "(n, 4)", "(73,)", "(72, 4)"):
+        ql.plot_terms_vs_angle(axes(), ANGLES, TERMS[1:])
