@@ -30,8 +30,17 @@ def signed_permutations():
     return (perms[:, None] * signs[None, :, None, :]).reshape(48, 3, 3)       # column j × sign j
 
 
-def _det(M):
-    """det M = (M e_x × M e_y) · M e_z, exact for integers."""
+def det_exact(M):
+    """det M = (M e_x × M e_y) · M e_z, for one matrix or a stack: exact for integers.
+
+    It is +1 when the images of X, Y, Z still form a right-handed triad.
+
+    Examples
+    --------
+    >>> det_exact([[0, 1, 0], [1, 0, 0], [0, 0, 1]])    # swap X and Y: a mirror image
+    np.int64(-1)
+    """
+    M = np.asarray(M)
     return np.einsum("...i,...i", np.cross(M[..., :, 0], M[..., :, 1]), M[..., :, 2])
 
 
@@ -61,7 +70,7 @@ def _describe(M):
 
 def _cube():
     P = signed_permutations()
-    R = P[_det(P) == 1]
+    R = P[det_exact(P) == 1]
     described = _describe(R)
     order = sorted(range(len(R)), key=lambda n: described[n][0])
     return R[order], [described[n][1:] for n in order]

@@ -9,7 +9,7 @@ import textwrap
 import numpy as np
 
 from .relations import COMPONENTS
-from .rotation import TOL, _as_rotation, choose_pivot, from_matrix, pivot_terms, to_axis_angle
+from .rotation import choose_pivot, from_matrix, pivot_terms, to_axis_angle
 
 COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 """One colour per component q_s, q_i, q_j, q_k, the same in every plot."""
@@ -34,10 +34,10 @@ def plot_triad(ax, M, *, title=None):
     if getattr(ax, "name", None) != "3d":
         raise ValueError("plot_triad needs 3D axes, e.g. "
                          f"plt.subplots(subplot_kw={{'projection': '3d'}}); got {type(ax).__name__}")
-    M = _as_rotation(M, TOL)
-    if M.ndim != 2:
-        raise ValueError(f"plot_triad draws one matrix, shape (3, 3); got shape {M.shape}")
-    axis, angle = to_axis_angle(from_matrix(M))
+    axis, angle = to_axis_angle(from_matrix(M))            # checks that M is a rotation
+    if np.ndim(angle) != 0:
+        raise ValueError(f"plot_triad draws one matrix, shape (3, 3); got shape {np.shape(M)}")
+    M = np.asarray(M, dtype=float)
     if angle > 0:
         ax.plot(*np.stack([-1.2 * axis, 1.2 * axis]).T, color="black", linewidth=0.8)
     for j, (color, name) in enumerate(zip(AXIS_COLORS, "XYZ")):

@@ -62,8 +62,8 @@ def _as_array(x, what, tail):
         raise ValueError(f"expected {expected}; got {x!r:.80}, not a rectangular array "
                          "of numbers") from None
     if a.dtype.kind not in "iuf":
-        raise ValueError(f"expected {expected}, in real numbers; got {x!r}" if a.ndim == 0 else
-                         f"expected {expected}, in real numbers; got an array of dtype {a.dtype}")
+        got = repr(x) if a.ndim == 0 else f"an array of dtype {a.dtype}"
+        raise ValueError(f"expected {expected}, in real numbers; got {got}")
     if a.shape[a.ndim - len(tail):] != tail:
         got = f"{x!r}" if a.ndim == 0 else f"shape {a.shape}"
         raise ValueError(f"expected {expected}; got {got}")
