@@ -48,8 +48,11 @@ def _where(bad, stack=None):
     return text if stack is None else f"{text}:\n{stack[first]}"
 
 
-def _as_array(x, what, tail):
-    """``x`` as float64 of shape ``(..., *tail)`` with finite entries, or ValueError."""
+def _as_array(x, what, tail, finite=True):
+    """``x`` as float64 of shape ``(..., *tail)`` (no copy if it already is), or ValueError.
+
+    With ``finite`` (the default) NaN and infinity are rejected too.
+    """
     expected = (f"{what} (shape {tail}) or a stack of them (shape (..., {', '.join(map(str, tail))}))"
                 if tail else f"{what} (a number or an array of them)")
     try:
@@ -67,7 +70,9 @@ def _as_array(x, what, tail):
     if a.shape[a.ndim - len(tail):] != tail:
         got = f"{x!r}" if a.ndim == 0 else f"shape {a.shape}"
         raise ValueError(f"expected {expected}; got {got}")
-    a = a.astype(np.float64)
+    a = a.astype(np.float64, copy=False)
+    if not finite:
+        return a
     bad = ~np.isfinite(a).all(axis=tuple(range(-len(tail), 0)))
     if bad.any():
         raise ValueError(f"expected {what} with finite entries; got NaN or infinity "
@@ -81,22 +86,48 @@ def _check_tol(tol):
         raise ValueError(f"expected tol to be a number >= 0; got {tol!r}")
 
 
-def _as_rotation(M, tol):
-    """``M`` as float64 (..., 3, 3), orthogonal within ``tol`` and with det +1, or ValueError."""
+def _entries(M):
+    """The entries of a stack (..., 3, 3) as ``m[r][c]``, each of shape (...): a view."""
+    return np.moveaxis(M, (-2, -1), (0, 1))
+
+
+def _defects(m):
+    """``max |M Mᵀ - I|`` and ``det M`` from the entries ``m[r][c]`` (arrays of one shape).
+
+    NaN or infinity in an entry makes the first NaN or infinite, so ``err <= tol`` fails.
+    """
+    err = 0.0
+    with np.errstate(invalid="ignore", over="ignore"):    # inf - inf: NaN, as it should be
+        for r in range(3):
+            for c in range(r, 3):
+                dot = m[r][0] * m[c][0] + m[r][1] * m[c][1] + m[r][2] * m[c][2]
+                err = np.maximum(err, np.abs(dot - (r == c)))
+        det = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+               - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+               + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+    return err, det
+
+
+def _as_rotation(M, tol, orthogonal=True):
+    """``M`` as float64 (..., 3, 3), orthogonal within ``tol`` and with det > 0, or ValueError.
+
+    With ``orthogonal=False`` only finite entries and det > 0 are required.
+    """
     _check_tol(tol)
     M = _as_array(M, "a 3×3 rotation matrix", (3, 3))
-    err = np.abs(M @ np.swapaxes(M, -1, -2) - np.eye(3)).max(axis=(-2, -1), initial=0)
+    err, det = _defects(_entries(M))
     bad = err > tol
-    if bad.any():
+    if orthogonal and bad.any():
         raise ValueError(
             f"expected a rotation matrix (M Mᵀ = I within tol={tol:g}); got max |M Mᵀ - I| "
             f"= {err[bad].flat[0]:.3g} {_where(bad, M)}")
-    det = np.linalg.det(M)
-    bad = det < 0
+    bad = ~(det > 0)
     if bad.any():
+        first = det[bad].flat[0]
+        what = ", a reflection, not a rotation," if first < 0 else ""
         raise ValueError(
-            f"expected a rotation (det M = +1); got det M = -1, a reflection, not a rotation, "
-            f"{_where(bad, M)}")
+            f"expected a rotation (det M {'= +1' if orthogonal else '> 0'}); got det M = "
+            f"{first:.3g}{what} {_where(bad, M)}")
     return M
 
 
@@ -218,7 +249,52 @@ def choose_pivot(terms):
 
 # --- the conversions -------------------------------------------------------------------
 
-def from_matrix(M, *, pivot=None, tol=TOL):
+BLOCK = 8192
+"""Matrices per block in `from_matrix`: few enough that a block's temporaries stay in the
+CPU cache (about 2 MB), enough that numpy's per-call overhead is spread thin."""
+
+
+def _e23(m, pivot):
+    """Algorithm E.2.3 on one block: entries ``m[r][c]`` of shape (B,) -> q as a (4, B) array.
+
+    Row p of K (E-42, E-43) is ``4 q_p q``; the pivot row is picked without branching by
+    0/1 weights ``w``, which keeps every result bit for bit what ``K[p] / (4 q_p)`` gives.
+    """
+    K = relation_entries(m)
+    terms = [K[p][p] for p in range(4)]
+    if pivot is None:                             # the largest term; ties: the first
+        best = np.maximum(np.maximum(terms[0], terms[1]), np.maximum(terms[2], terms[3]))
+        w, taken = [], np.zeros(best.shape, bool)
+        for t in terms:
+            hit = (t == best) & ~taken
+            taken |= hit
+            w.append(hit.astype(np.float64))
+    else:
+        best, w = terms[pivot], [float(p == pivot) for p in range(4)]
+    twice_root = 2 * np.sqrt(best)                # 4 q_p, exact double of the rounded root
+    q = np.empty((4,) + best.shape)
+    for c in range(4):                            # q_c = K[p][c] / (4 q_p); q_p = root / 2
+        a, b, d = (p for p in range(4) if p != c)
+        q[c] = (w[a] * K[a][c] + w[b] * K[b][c] + w[d] * K[d][c]) / twice_root
+        q[c] += w[c] * (twice_root / 4)
+    return q
+
+
+def _nearest(m):
+    """Quaternions of the nearest rotations to the matrices of one block (Horn 1987, Bar-Itzhack).
+
+    ``qᵀ K q - 1 = trace(R(q)ᵀ M)`` for unit q, with K from the E-42/E-43 definitions, so the
+    rotation R(q) nearest M in the Frobenius norm has q the top eigenvector of K. The sign
+    makes the component of M's E.2.3 pivot positive, as without orthogonalizing.
+    """
+    K = _stack(relation_entries(m))
+    q = np.einsum("...rc,...c->...r", K, np.linalg.eigh(K)[1][..., -1])  # one power step:
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)                       # eigh's error / ~4
+    p = choose_pivot(np.diagonal(K, axis1=-2, axis2=-1))[:, None]
+    return (q * np.where(np.take_along_axis(q, p, axis=-1) < 0, -1, 1) + 0.0).T  # no -0.
+
+
+def from_matrix(M, *, pivot=None, tol=TOL, orthogonalize=False, check=True):
     """The unit quaternion of rotation matrix M, by algorithm E.2.3 (Horn 1987).
 
     Compute the four E-42 terms, take the largest (ties: the first), take its
@@ -234,6 +310,15 @@ def from_matrix(M, *, pivot=None, tol=TOL):
         ``pivot=0`` is the "always q_s" method.
     tol : float
         Largest accepted entry of ``|M Mᵀ - I|``.
+    orthogonalize : bool
+        Return the quaternion of the rotation nearest M (least Frobenius norm
+        ``|M - R|``, the orthogonal polar factor of M), for any M with det M > 0,
+        instead of checking M Mᵀ = I. For a measured, slightly non-orthogonal M.
+        It is the top eigenvector of the 4×4 matrix K of E-42/E-43 (Horn 1987;
+        Bar-Itzhack 2000), with the sign of the pivot component of E.2.3.
+    check : bool
+        ``check=False`` skips the checks of M (finite, orthogonal, det > 0), for
+        matrices known to be rotations; anything else then gives a wrong answer.
 
     Returns
     -------
@@ -244,9 +329,15 @@ def from_matrix(M, *, pivot=None, tol=TOL):
     Raises
     ------
     ValueError
-        If M is not a stack of rotation matrices.
+        If M is not a stack of rotation matrices (with ``orthogonalize``: of finite
+        matrices with det M > 0).
     SingularityError
         If a forced pivot has ``4q_p² <= 0`` for some item: E-43 would divide by zero.
+
+    Notes
+    -----
+    Stacks are worked in blocks of `BLOCK` matrices, so the memory used beyond the
+    input and the result stays a few MB.
 
     Examples
     --------
@@ -263,25 +354,42 @@ def from_matrix(M, *, pivot=None, tol=TOL):
     Traceback (most recent call last):
     ...
     quatlib.rotation.SingularityError: pivot=0 forces q_s, but 4q_s² = 0 (E-42) in the input: cannot divide by q_s
+
+    A quarter-turn about +z, measured with errors of 0.001, is not orthogonal within
+    ``tol``; ``orthogonalize=True`` gives the quaternion of the nearest rotation:
+
+    >>> M = [[0.001, -1, 0], [1, -0.001, 0], [0, 0, 1]]
+    >>> from_matrix(M, orthogonalize=True)
+    array([0.70710678, 0.        , 0.        , 0.70710678])
     """
-    K = relation_matrix(M, tol=tol)
-    terms = np.diagonal(K, axis1=-2, axis2=-1)
-    if pivot is None:
-        p = choose_pivot(terms)
-    else:
-        p = np.full(terms.shape[:-1], _check_pivot(pivot))
-        bad = ~(terms[..., pivot] > 0)
-        if bad.any():
-            name = COMPONENTS[pivot]
+    if pivot is not None:
+        pivot = _check_pivot(pivot)
+        if orthogonalize:
+            raise ValueError("expected pivot=None with orthogonalize=True (the nearest rotation "
+                             f"is an eigenvector: there is no pivot); got pivot={pivot}")
+    if check:
+        _check_tol(tol)
+    M = _as_array(M, "a 3×3 rotation matrix", (3, 3), finite=not check)
+    stack = M.reshape(-1, 3, 3)
+    q = np.empty((len(stack), 4))
+    for start in range(0, len(stack), BLOCK):
+        m = stack[start:start + BLOCK].reshape(-1, 9).T.copy().reshape(3, 3, -1)
+        if check:
+            err, det = _defects(m)
+            if not ((orthogonalize | (err <= tol)) & (det > 0)).all():
+                _as_rotation(M, tol, orthogonal=not orthogonalize)   # raises, naming the item
+        if orthogonalize:
+            q[start:start + BLOCK] = _nearest(m).T
+            continue
+        if pivot is not None and not (relation_entries(m)[pivot][pivot] > 0).all():
+            terms = relation_entries(_entries(M))[pivot][pivot]
+            bad, name = ~(terms > 0), COMPONENTS[pivot]
             raise SingularityError(
-                f"pivot={pivot} forces {name}, but 4{name}² = {terms[..., pivot][bad].flat[0]:.3g} "
+                f"pivot={pivot} forces {name}, but 4{name}² = {terms[bad].flat[0]:.3g} "
                 f"(E-42) {_where(bad)}: cannot divide by {name}",
                 _items(bad) if bad.ndim else [()])
-    p = np.asarray(p)[..., None]
-    root = np.sqrt(np.take_along_axis(terms, p, axis=-1)) / 2            # q_p > 0
-    q = np.take_along_axis(K, p[..., None], axis=-2)[..., 0, :] / (4 * root)  # E-43 row
-    np.put_along_axis(q, p, root, axis=-1)
-    return q
+        q[start:start + BLOCK] = _e23(m, pivot).T
+    return q.reshape(M.shape[:-2] + (4,))
 
 
 def to_matrix(q, *, tol=TOL):

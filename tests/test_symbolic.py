@@ -80,3 +80,15 @@ def test_sympy_from_rotation_matrix_gives_zero_for_half_turns():
     for M in half_turns:
         q = sp.Quaternion.from_rotation_matrix(sp.Matrix(M))
         assert [q.a, q.b, q.c, q.d] == [0, 0, 0, 0]
+
+
+def test_k_of_any_matrix_gives_trace_of_r_transpose_m():
+    """qᵀ K(M) q = |q|² + trace(R(q)ᵀ M) for every q and every M, not only rotations.
+
+    With R(q) the rotation of q times |q|² (E-39) and K the E-42/E-43 matrix. So for unit q,
+    the rotation nearest M (largest trace(Rᵀ M)) has q the top eigenvector of K: that is how
+    from_matrix(orthogonalize=True) finds it.
+    """
+    q = sp.Matrix(Q)
+    K = symbolic.relation_matrix()
+    assert sp.expand((q.T * K * q)[0] - (q.T * q)[0] - (R.T * symbolic.M).trace()) == 0
