@@ -1,5 +1,8 @@
 """High-precision references for measuring rounding errors, with mpmath (which ships with sympy).
 
+Also here: the peers quatlib is compared with (scipy's and sympy's conversions, in
+quatlib's scalar-first order), and the errors of a method that may fail on some items.
+
 A reference is a unit quaternion known to `DIGITS` digits, held as an object array of
 mpmath numbers; the test input is its rotation matrix (E-39) rounded once to float64. An
 error is ``|q - q_exact|`` up to sign (``q`` and ``-q`` are the same rotation), the largest
@@ -20,9 +23,11 @@ array([[0., 0., 1.],
 
 import mpmath
 import numpy as np
+import sympy as sp
+from scipy.spatial.transform import Rotation
 
 from .relations import rotation_entries
-from .rotation import _as_array, _stack
+from .rotation import SingularityError, _as_array, _stack
 
 EPS = np.finfo(np.float64).eps
 """Machine epsilon of float64, 2⁻⁵², the unit of every error here."""
@@ -109,3 +114,65 @@ def errors_in_eps(q, q_exact):
         plus = np.abs(q - q_exact).max(axis=-1)
         minus = np.abs(q + q_exact).max(axis=-1)
         return np.asarray(np.minimum(plus, minus)).astype(np.float64) / EPS
+
+
+def errors_of(method, M, q_exact):
+    """`errors_in_eps` of ``method(M)``, with infinity for each item that got no real answer.
+
+    No answer: ``method`` raised `SingularityError` for the item (a forced pivot whose
+    E-42 term is 0), or returned a complex quaternion for it (sympy's root of an E-42 term
+    that rounded below 0).
+
+    Parameters
+    ----------
+    method : callable
+        Maps a stack of matrices (n, 3, 3) to quaternions (n, 4).
+    M : ndarray, shape (n, 3, 3)
+    q_exact : ndarray of mpmath numbers, shape (n, 4)
+
+    Examples
+    --------
+    >>> M = [np.eye(3), np.diag([1, -1, -1])]             # the identity, a half-turn
+    >>> q_exact = exact_quaternions([[1, 0, 0, 0], [0, 1, 0, 0]])
+    >>> from quatlib import from_matrix
+    >>> errors_of(lambda M: from_matrix(M, pivot=0), np.array(M, float), q_exact)
+    array([ 0., inf])
+    """
+    failed = np.zeros(len(M), bool)
+    try:
+        q = method(M)
+    except SingularityError as error:
+        failed[error.items] = True
+        q = np.zeros((len(M), 4))
+        q[~failed] = method(M[~failed])
+    if np.iscomplexobj(q):
+        failed |= (q.imag != 0).any(axis=-1)
+        q = q.real
+    errors = np.full(len(M), np.inf)
+    errors[~failed] = errors_in_eps(q[~failed], q_exact[~failed])
+    return errors
+
+
+def scipy_from_matrix(M, *, canonical=False, **options):
+    """scipy's ``Rotation.from_matrix(M, **options)`` as quaternions (..., 4), scalar first.
+
+    scipy keeps quaternions scalar last, ``(x, y, z, w)``; this rolls them to quatlib's order.
+    scipy pivots like E.2.3 but breaks ties towards the vector part (it tries q_i, q_j, q_k,
+    then q_s); ``canonical=True`` asks it for the sign with ``q_s >= 0`` instead.
+    """
+    return np.roll(Rotation.from_matrix(M, **options).as_quat(canonical=canonical), 1, axis=-1)
+
+
+def sympy_from_matrix(M):
+    """sympy's ``Quaternion.from_rotation_matrix``, one matrix at a time, evaluated numerically.
+
+    sympy takes each component as the square root of an E-42 term, and its sign from an
+    E-43 difference: a half-turn (difference 0, sign 0) gives the zero quaternion, and a
+    term that rounds below 0 gives an imaginary component. The result is complex if any
+    component is, else float.
+    """
+    M = _as_array(M, "a 3×3 rotation matrix", (3, 3))
+    q = [sp.Quaternion.from_rotation_matrix(sp.Matrix(m)) for m in M.reshape(-1, 3, 3)]
+    q = np.array([[complex(x.a), complex(x.b), complex(x.c), complex(x.d)] for x in q],
+                 dtype=np.complex128).reshape(M.shape[:-2] + (4,))
+    return q if (q.imag != 0).any() else q.real

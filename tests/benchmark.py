@@ -12,6 +12,7 @@ on rotations within 1e-6 of a half-turn.
 """
 
 import argparse
+import inspect
 from importlib.metadata import version
 import platform
 import sys
@@ -35,7 +36,10 @@ METHODS = {   # name: (function of a stack of matrices, its scipy peer)
     "scipy from_matrix": (Rotation.from_matrix, None),
     "scipy assume_valid=True": (lambda M: Rotation.from_matrix(M, assume_valid=True), None),
 }
-GOALS = {"quatlib from_matrix": 1 / 3, "quatlib check=False": 2}   # largest ratio to the peer
+if "assume_valid" not in inspect.signature(Rotation.from_matrix).parameters:   # scipy < 1.16
+    del METHODS["scipy assume_valid=True"], METHODS["quatlib check=False"]
+GOALS = {name: ratio for name, ratio in [("quatlib from_matrix", 1 / 3), ("quatlib check=False", 2)]
+         if name in METHODS}                                       # largest ratio to the peer
 MAX_ERROR = 1.5                                                    # eps
 MAX_EXTRA_MEMORY = 2                                               # × the input
 GOAL_N = 1_000_000                                                 # where the goals apply
@@ -114,6 +118,9 @@ def print_table(rows, reps, accuracy_n, out):
         f"scipy {scipy.__version__}, Python {platform.python_version()}, "
         f"{platform.machine()}; median of {reps}; errors on {accuracy_n:,} random rotations "
         f"and {accuracy_n:,} within 1e-6 of a half-turn")
+    if "quatlib check=False" not in METHODS:
+        say(f"scipy {scipy.__version__} has no assume_valid (new in 1.16): check=False is not "
+            "compared.")
     say()
     head = (f"{'N':>9}  {'method':<27} {'ns/matrix':>9}  {'ours/scipy':>10}  "
             f"{'peak extra memory':>17}  {'max error (eps)':>15}  {'near half-turn':>14}")

@@ -23,4 +23,4 @@ def test_quick_benchmark_prints_every_method_and_goal():
         assert (r["ratio"] is None) == (r["peer"] is None)
         if r["method"].startswith("quatlib"):
             assert max(r["error_random"], r["error_half_turn"]) <= benchmark.MAX_ERROR
-    assert "max error of quatlib from_matrix and quatlib check=False at most 1.5 eps: " in table
+    assert f"max error of {' and '.join(benchmark.GOALS)} at most 1.5 eps: " in table

@@ -73,3 +73,25 @@ def test_bad_input_says_what_was_expected():
         precision.exact_quaternions([1, 0, 0])
     with pytest.raises(ValueError, match="expected an axis"):
         precision.exact_near_half_turns([1, 0], 0.1)
+
+
+def test_peers_in_quatlib_order():
+    """scipy's and sympy's answers, scalar first; sympy's zero quaternion for a half-turn."""
+    M = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]])                 # Example ①
+    assert_array_equal(precision.scipy_from_matrix(M), [-0.5, 0.5, 0.5, 0.5])
+    assert_array_equal(precision.scipy_from_matrix(M, canonical=True), [0.5, -0.5, -0.5, -0.5])
+    assert_array_equal(precision.sympy_from_matrix([M, np.diag([1, -1, -1])]),
+                       [[0.5, -0.5, -0.5, -0.5], [0, 0, 0, 0]])
+
+
+def test_a_complex_or_missing_answer_counts_as_no_answer():
+    """Near a half-turn 1 + m11 + m22 + m33 can round below 0: sympy's root is imaginary."""
+    rng = np.random.default_rng(8)
+    q = precision.exact_near_half_turns(rng.standard_normal((40, 3)), 1e-10)
+    M = precision.rounded_matrices(q)
+    answer = precision.sympy_from_matrix(M)
+    assert np.iscomplexobj(answer)
+    imaginary = (answer.imag != 0).any(axis=-1)
+    assert 0 < imaginary.sum() < 40
+    errors = precision.errors_of(precision.sympy_from_matrix, M, q)
+    assert (np.isinf(errors) == imaginary).all()
