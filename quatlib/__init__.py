@@ -27,10 +27,11 @@ array([1., 1., 1., 1.])
 array([ 0.5, -0.5, -0.5, -0.5])
 """
 
-from . import symbolic
+from . import checks, symbolic
 from .cube import (
     KINDS, cube_kinds, cube_names, cube_rotations, det_exact, from_axis_images, signed_permutations,
 )
+from .explain import Explanation, explain
 from .plots import plot_pivot_terms, plot_terms_vs_angle, plot_triad
 from .relations import COMPONENTS
 from .rotation import (
@@ -46,8 +47,8 @@ from .rotation import (
 )
 
 __all__ = [
-    "COMPONENTS", "KINDS", "TOL", "SingularityError",
-    "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "det_exact", "from_axis_angle",
+    "COMPONENTS", "Explanation", "KINDS", "TOL", "SingularityError",
+    "checks", "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "det_exact", "explain", "from_axis_angle",
     "from_axis_images", "from_matrix", "pivot_terms", "plot_pivot_terms",
     "plot_terms_vs_angle", "plot_triad", "relation_matrix", "signed_permutations",
     "symbolic", "to_axis_angle", "to_matrix",

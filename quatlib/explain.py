@@ -1,0 +1,286 @@
+"""Algorithm E.2.3 shown step by step for one matrix, the way the homework works Example ①.
+
+The lines' formulas (which m's, in which order, with which signs) are read off the
+one definition of E-42 and E-43, `quatlib.relations.relation_entries`, and so are the
+numbers: exact (sympy) for integer or exact sympy entries, decimals for floats.
+"""
+
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+from types import SimpleNamespace
+
+import numpy as np
+import sympy as sp
+
+from .relations import COMPONENTS, relation_entries
+from .rotation import TOL, _as_rotation, _check_pivot
+
+DIGITS = 8
+"""Significant digits of the decimals shown for a float matrix."""
+
+_ENTRY = {sp.Symbol(f"m{r + 1}{c + 1}"): (r, c) for r in range(3) for c in range(3)}
+
+
+def _written(expr):
+    """An unevaluated sum as its terms in written order: ((coefficient, (r, c) or None), ...)."""
+    if isinstance(expr, sp.Add):
+        return sum((_written(a) for a in expr.args), ())
+    coefficient, rest = expr.as_coeff_Mul()
+    return ((int(coefficient), None if rest == 1 else _ENTRY[rest]),)
+
+
+with sp.evaluate(False):
+    _K = relation_entries([[m for m in _ENTRY][3 * r:3 * r + 3] for r in range(3)])
+FORMULAS = tuple(tuple(_written(entry) for entry in row) for row in _K)
+"""The entries of ``K = 4 q qᵀ`` as written in E-42 and E-43: ``FORMULAS[p][r]`` is a tuple
+of ``(coefficient, (row, column))`` terms, ``(1, None)`` for the constant 1.
+``FORMULAS[0][1]`` is ``m32 - m23``: ``((1, (2, 1)), (-1, (1, 2)))``."""
+
+
+def _exact(x):
+    """``x`` as an exact sympy number (int, Fraction, exact sympy), or None for a float."""
+    if isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_)):
+        return sp.Integer(int(x))
+    if isinstance(x, Fraction):
+        return sp.Rational(x.numerator, x.denominator)
+    if isinstance(x, sp.Expr) and x.is_number and not x.has(sp.Float):
+        return x
+    return None
+
+
+def _is_positive(x):
+    return bool(sp.simplify(x).is_positive) if isinstance(x, sp.Expr) else x > 0
+
+
+def _tidy(x):
+    """An exact result in a readable form: √2/2, not 1/√2; √(4 + 2√3 + …)/4, not √(1 + …)/2."""
+    return sp.simplify(sp.radsimp(sp.sqrtdenest(x)))
+
+
+@dataclass(frozen=True, repr=False)
+class Explanation:
+    """The steps of algorithm E.2.3 for one matrix: plain text by `str`, LaTeX in Jupyter.
+
+    ``M`` holds the entries, ``terms`` the four E-42 terms, ``tied`` the components that
+    share the largest term, ``pivot`` the component chosen (or forced), ``row`` the
+    E-43 values ``4 q_p q_r`` (``row[pivot]`` is the E-42 term), ``root`` and ``q``
+    the results: None when a forced pivot's term is not positive.
+    """
+
+    M: tuple
+    exact: bool
+    terms: tuple
+    tied: tuple
+    pivot: int
+    forced: bool
+    row: tuple
+    root: object
+    q: tuple | None
+
+    def __str__(self):
+        return "\n".join(_lines(self, _style(self.exact, latex=False)))
+
+    __repr__ = __str__
+
+    @property
+    def choice(self):
+        """Which component is the pivot, and why (largest, tie rule, forced): one line of text."""
+        return _choice(self, _style(self.exact, latex=False))
+
+    def _repr_latex_(self):
+        body = " \\\\\n".join("& " + line for line in _lines(self, _style(self.exact, latex=True)))
+        return f"$$\\begin{{aligned}}\n{body}\n\\end{{aligned}}$$"
+
+
+def explain(M, *, pivot=None, tol=TOL):
+    """The steps of algorithm E.2.3 (Horn 1987) for one rotation matrix, as the homework writes them.
+
+    The four E-42 terms with the entries of M substituted, which is largest and how a
+    tie is broken (the first wins), its positive root, the three E-43 relations that
+    contain it with numbers substituted, and q. The numbers are those of `from_matrix`.
+
+    Parameters
+    ----------
+    M : array_like or sympy.Matrix, shape (3, 3)
+        One rotation matrix. Integers, fractions and exact sympy entries
+        (``sympy.sqrt(3) / 2``) give exact steps; floats give decimals
+        (`DIGITS` significant digits).
+    pivot : {None, 0, 1, 2, 3}, optional
+        Force a pivot, as in `from_matrix`. If its E-42 term is not positive, the
+        steps end there, saying why ("cannot divide by q_s"), and ``q`` is None.
+    tol : float
+        Largest accepted entry of ``|M Mᵀ - I|``.
+
+    Returns
+    -------
+    Explanation
+        Plain text by ``str()``; JupyterLab shows it as LaTeX.
+
+    Raises
+    ------
+    ValueError
+        If M is not one rotation matrix, as `from_matrix` raises it.
+
+    Examples
+    --------
+    Example ① of the homework:
+
+    >>> print(explain([[0, 1, 0], [0, 0, 1], [1, 0, 0]]))
+    Algorithm E.2.3, exact, for M = [[0, 1, 0], [0, 0, 1], [1, 0, 0]]
+    E-42, the four terms:
+      4q_s² = 1 + m11 + m22 + m33 = 1 + 0 + 0 + 0 = 1
+      4q_i² = 1 + m11 − m22 − m33 = 1 + 0 − 0 − 0 = 1
+      4q_j² = 1 − m11 + m22 − m33 = 1 − 0 + 0 − 0 = 1
+      4q_k² = 1 − m11 − m22 + m33 = 1 − 0 − 0 + 0 = 1
+    all four equal 1: the tie rule takes the first, q_s
+    q_s = √1 / 2 = 1/2   (the positive root: q and −q are the same rotation)
+    E-43, the three relations with q_s:
+      4q_s q_i = m32 − m23 = 0 − 1 = −1  ⇒  q_i = −1 / (4·1/2) = −1/2
+      4q_s q_j = m13 − m31 = 0 − 1 = −1  ⇒  q_j = −1 / (4·1/2) = −1/2
+      4q_s q_k = m21 − m12 = 0 − 1 = −1  ⇒  q_k = −1 / (4·1/2) = −1/2
+    q = (q_s, q_i, q_j, q_k) = (1/2, −1/2, −1/2, −1/2)
+    """
+    floats = _as_rotation(M, tol)
+    if floats.shape != (3, 3):
+        raise ValueError(f"explain shows the steps for one matrix, shape (3, 3); got shape "
+                         f"{floats.shape}: pass one item of the stack, e.g. M[0]")
+    entries = [_exact(x) for x in np.asarray(M, dtype=object).flat]
+    exact = all(x is not None for x in entries)
+    m = [entries[3 * r:3 * r + 3] for r in range(3)] if exact else floats.tolist()
+    K = relation_entries(m)
+    terms = tuple(K[p][p] for p in range(4))
+    best = 0
+    for p in range(1, 4):
+        if _is_positive(terms[p] - terms[best]):
+            best = p
+    tied = tuple(p for p in range(4) if not _is_positive(terms[best] - terms[p]))
+    p = best if pivot is None else _check_pivot(pivot)
+    root = q = None
+    if _is_positive(terms[p]):
+        root = _tidy(sp.sqrt(terms[p]) / 2) if exact else np.sqrt(terms[p]) / 2
+        q = tuple(root if r == p else _tidy(K[p][r] / (4 * root)) if exact else K[p][r] / (4 * root)
+                  for r in range(4))
+    return Explanation(M=tuple(map(tuple, m)), exact=exact, terms=terms, tied=tied, pivot=p,
+                       forced=pivot is not None, row=tuple(K[p]), root=root, q=q)
+
+
+# --- writing the steps ---------------------------------------------------------------
+
+def _decimal(x):
+    return f"{float(x) + 0.0:.{DIGITS}g}"          # + 0.0: no "-0"
+
+
+def _plain(x):
+    """An exact sympy number as plain text: √2/2, −1/2, √(√6 + 2·√2 + 4)/4."""
+    text = re.sub(r"sqrt\((\d+)\)", r"√\1", sp.sstr(x)).replace("sqrt(", "√(")
+    return text.replace("*", "·").replace("-", "−")
+
+
+def _is_sum(text):
+    """Whether plain ``text`` has a space outside parentheses: a sum, which needs them to divide."""
+    depth = 0
+    for char in text:
+        depth += {"(": 1, ")": -1}.get(char, 0)
+        if char == " " and depth == 0:
+            return True
+    return False
+
+
+def _style(exact, latex):
+    """How the pieces of a step are written: plain text, or LaTeX."""
+    if latex:
+        def number(x):
+            if exact:
+                return sp.latex(x)
+            mantissa, _, exponent = _decimal(x).partition("e")
+            return mantissa + (rf" \cdot 10^{{{int(exponent)}}}" if exponent else "")
+        return SimpleNamespace(
+            latex=True, number=number, text=lambda s: rf"\text{{{s}}}", minus="-", dot=r" \cdot ",
+            square=lambda c: f"4{c}^2", product=lambda a, b: f"4{a} {b}",
+            m=lambda r, c: f"m_{{{r + 1}{c + 1}}}", sqrt=lambda s: rf"\sqrt{{{s}}}",
+            over=lambda a, b: rf"\frac{{{a}}}{{{b}}}", implies=r" \;\Rightarrow\; ",
+            le=r"\le", indent=r"\quad ", gap=r"\quad", approx=r" \approx ",
+            matrix=lambda rows: r"\begin{bmatrix} " + r" \\ ".join(
+                " & ".join(number(x) for x in row) for row in rows) + r" \end{bmatrix}")
+    number = _plain if exact else (lambda x: _decimal(x).replace("-", "−"))
+    return SimpleNamespace(
+        latex=False, number=number, text=lambda s: s, minus="−", dot="·",
+        square=lambda c: f"4{c}²", product=lambda a, b: f"4{a} {b}",
+        m=lambda r, c: f"m{r + 1}{c + 1}",
+        sqrt=lambda s: f"√{s}" if re.fullmatch(r"[\d.]+", s) else f"√({s})",
+        over=lambda a, b: (f"({a})" if _is_sum(a) else a) + (f" / ({b})" if "·" in b else f" / {b}"),
+        implies="  ⇒  ", le="≤", indent="  ", gap="   ", approx=" ≈ ",
+        matrix=lambda rows: "[" + ", ".join(
+            "[" + ", ".join(number(x) for x in row) + "]" for row in rows) + "]")
+
+
+def _formula(terms, s, values=None):
+    """One E-42/E-43 entry written out: with the m's, or with ``values`` (the matrix) put in."""
+    out = ""
+    for n, (coefficient, entry) in enumerate(terms):
+        if entry is None:
+            piece = s.number(abs(coefficient))
+        elif values is None:
+            piece = s.m(*entry)
+        else:
+            x = values[entry[0]][entry[1]]
+            piece = f"({s.number(x)})" if n and _is_positive(-x) else s.number(x)
+        sign = "" if coefficient > 0 else s.minus
+        out += sign + piece if n == 0 else f" {'+' if coefficient > 0 else s.minus} {piece}"
+    return out
+
+
+def _and(names):
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def _choice(e, s):
+    """Which term is the pivot, and why: largest, tie rule, or forced."""
+    name, largest = COMPONENTS[e.pivot], s.number(e.terms[e.tied[0]])
+    if e.forced:
+        why = (s.text(" (also the largest)") if e.pivot in e.tied else
+               s.text("; the largest term is ") + f"{s.square(COMPONENTS[e.tied[0]])} = {largest}")
+        return s.text(f"pivot={e.pivot} forces ") + name + why
+    if len(e.tied) == 1:
+        return s.text("the largest is ") + f"{s.square(name)} = {largest}" + s.text(": pivot ") + name
+    rule = s.text(": the tie rule takes the first, ") + name
+    if len(e.tied) == 4:
+        return s.text("all four equal ") + largest + rule
+    return (_and([s.square(COMPONENTS[p]) for p in e.tied]) + s.text(" tie at ") + largest
+            + s.text(", the largest") + rule)
+
+
+def _lines(e, s):
+    """The steps of Explanation ``e``, one line each, in style ``s``."""
+    C, p = COMPONENTS, e.pivot
+    arithmetic = "exact" if e.exact else f"decimals to {DIGITS} digits"
+    yield s.text(f"Algorithm E.2.3, {arithmetic}, for ") + "M = " + s.matrix(e.M)
+    yield s.text("E-42, the four terms:")
+    for r in range(4):
+        yield (s.indent + f"{s.square(C[r])} = {_formula(FORMULAS[r][r], s)} = "
+               f"{_formula(FORMULAS[r][r], s, e.M)} = {s.number(e.terms[r])}")
+    yield _choice(e, s)
+    term = s.number(e.terms[p])
+    if e.q is None:
+        zero = not _is_positive(-e.terms[p])
+        yield (f"{s.square(C[p])} = {term}" + ("" if zero else f" {s.le} 0")
+               + s.text(": cannot divide by ") + C[p])
+        return
+    yield (f"{C[p]} = {s.over(s.sqrt(term), '2')} = {s.number(e.root)}"
+           + s.gap + s.text("(the positive root: ") + "q" + s.text(" and ") + s.minus + "q"
+           + s.text(" are the same rotation)"))
+    yield s.text("E-43, the three relations with ") + C[p] + s.text(":")
+    for r in range(4):
+        if r != p:
+            a, b = sorted((p, r))
+            value = s.number(e.row[r])
+            divisor = f"4{s.dot}{s.number(e.root)}"
+            yield (s.indent + f"{s.product(C[a], C[b])} = {_formula(FORMULAS[p][r], s)} = "
+                   f"{_formula(FORMULAS[p][r], s, e.M)} = {value}{s.implies}"
+                   f"{C[r]} = {s.over(value, divisor)} = {s.number(e.q[r])}")
+    result = f"q = ({', '.join(C)}) = ({', '.join(s.number(x) for x in e.q)})"
+    if e.exact and not all(x.is_Rational for x in e.q):          # irrational: show decimals too
+        decimal = _style(exact=False, latex=s.latex).number
+        result += f"{s.approx}({', '.join(decimal(x) for x in e.q)})"
+    yield result
