@@ -55,12 +55,13 @@ def _not_attempted(answer, what):
 
 
 def _got(x):
-    """What came, for a message: 'shape (3, 3)' for an array, else its type and value."""
-    shape = np.shape(x) if isinstance(x, (list, tuple, np.ndarray)) else None
-    try:
-        return f"shape {np.asarray(x, dtype=float).shape}" if shape else f"{type(x).__name__} {x!r:.40}"
-    except (TypeError, ValueError):
-        return f"{type(x).__name__} {x!r:.40}"
+    """What came, for a message: the shape of an array of numbers, else the type and value."""
+    a = _floats(x) if isinstance(x, (list, tuple, np.ndarray)) else None
+    return f"shape {a.shape}" if a is not None else f"{type(x).__name__} {x!r:.40}"
+
+
+def _is_int(x):
+    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
 def _floats(x):
@@ -109,14 +110,17 @@ def _indices(answer, expected, what, why_not):
     """Compare a set of cube indices with the expected one: None if equal, else what is wrong.
 
     ``why_not(n)`` says why matrix n does not belong."""
-    values = list(answer) if isinstance(answer, (list, tuple, set, np.ndarray)) else None
-    if values is None or np.ndim(values) != 1:
-        return f"expected a list of matrix numbers n (0 to 23, as in ql.cube_rotations()); got {_got(answer)}"
+    if isinstance(answer, np.ndarray):
+        answer = answer.tolist()
+    if not isinstance(answer, (list, tuple, set)):
+        return ("expected a list of matrix numbers n (0 to 23, as in ql.cube_rotations()); "
+                f"got {_got(answer)}")
+    values = list(answer)
     for x in values:
         if isinstance(x, (bool, np.bool_)):
             return ("expected the matrix numbers n, not True/False for each; np.flatnonzero(mask) "
                     "turns a mask into numbers")
-        if not isinstance(x, (int, np.integer)) or not 0 <= x < 24:
+        if not _is_int(x) or not 0 <= x < 24:
             return f"expected matrix numbers n from 0 to 23; got {x!r}"
     values = [int(x) for x in values]
     repeated = _repeated(values)
@@ -198,7 +202,8 @@ def check_24(Ms):
     repeated = _repeated(keys)
     if repeated:
         n, again = repeated
-        others = f"matrix {again[0]}" if len(again) == 1 else f"matrices {', '.join(map(str, again))}"
+        others = (f"matrix {again[0]}" if len(again) == 1 else
+                  f"matrices {', '.join(map(str, again))}")
         return _wrong(f"matrix {n} appears {_times(again)} (again as {others})")
     cube = [m.astype(int).tobytes() for m in cube_rotations()]
     missing = [n for n, key in enumerate(cube) if key not in keys]
@@ -316,7 +321,7 @@ def check_pivots(pivots):
     for n, p in enumerate(pivots):
         if p in COMPONENTS:
             given.append(COMPONENTS.index(p))
-        elif isinstance(p, (int, np.integer)) and not isinstance(p, (bool, np.bool_)) and 0 <= p <= 3:
+        elif _is_int(p) and 0 <= p <= 3:
             given.append(int(p))
         else:
             return _wrong(f"pivot {n} is {p!r}: expected 0, 1, 2, 3 or "

@@ -19,7 +19,8 @@ from .rotation import TOL, _as_rotation, _check_pivot
 DIGITS = 8
 """Significant digits of the decimals shown for a float matrix."""
 
-_ENTRY = {sp.Symbol(f"m{r + 1}{c + 1}"): (r, c) for r in range(3) for c in range(3)}
+_SYMBOLS = [[sp.Symbol(f"m{r + 1}{c + 1}") for c in range(3)] for r in range(3)]
+_ENTRY = {m: (r, c) for r, row in enumerate(_SYMBOLS) for c, m in enumerate(row)}
 
 
 def _written(expr):
@@ -31,7 +32,7 @@ def _written(expr):
 
 
 with sp.evaluate(False):
-    _K = relation_entries([[m for m in _ENTRY][3 * r:3 * r + 3] for r in range(3)])
+    _K = relation_entries(_SYMBOLS)                 # unevaluated: the terms stay as written
 FORMULAS = tuple(tuple(_written(entry) for entry in row) for row in _K)
 """The entries of ``K = 4 q qᵀ`` as written in E-42 and E-43: ``FORMULAS[p][r]`` is a tuple
 of ``(coefficient, (row, column))`` terms, ``(1, None)`` for the constant 1.
@@ -54,7 +55,7 @@ def _is_positive(x):
 
 
 def _tidy(x):
-    """An exact result in a readable form: √2/2, not 1/√2; √(4 + 2√3 + …)/4, not √(1 + …)/2."""
+    """An exact result in a readable form: √2/2, not 1/√2; √(4 + …)/4, not √(1 + …)/2."""
     return sp.simplify(sp.radsimp(sp.sqrtdenest(x)))
 
 
@@ -89,12 +90,13 @@ class Explanation:
         return _choice(self, _style(self.exact, latex=False))
 
     def _repr_latex_(self):
-        body = " \\\\\n".join("& " + line for line in _lines(self, _style(self.exact, latex=True)))
+        lines = _lines(self, _style(self.exact, latex=True))
+        body = " \\\\\n".join("& " + line for line in lines)
         return f"$$\\begin{{aligned}}\n{body}\n\\end{{aligned}}$$"
 
 
 def explain(M, *, pivot=None, tol=TOL):
-    """The steps of algorithm E.2.3 (Horn 1987) for one rotation matrix, as the homework writes them.
+    """The steps of algorithm E.2.3 (Horn 1987) for one rotation matrix, as the homework does.
 
     The four E-42 terms with the entries of M substituted, which is largest and how a
     tie is broken (the first wins), its positive root, the three E-43 relations that
@@ -142,6 +144,8 @@ def explain(M, *, pivot=None, tol=TOL):
     q = (q_s, q_i, q_j, q_k) = (1/2, −1/2, −1/2, −1/2)
     """
     floats = _as_rotation(M, tol)
+    if pivot is not None:
+        pivot = _check_pivot(pivot)
     if floats.shape != (3, 3):
         raise ValueError(f"explain shows the steps for one matrix, shape (3, 3); got shape "
                          f"{floats.shape}: pass one item of the stack, e.g. M[0]")
@@ -155,12 +159,12 @@ def explain(M, *, pivot=None, tol=TOL):
         if _is_positive(terms[p] - terms[best]):
             best = p
     tied = tuple(p for p in range(4) if not _is_positive(terms[best] - terms[p]))
-    p = best if pivot is None else _check_pivot(pivot)
+    p = best if pivot is None else pivot
+    tidy, sqrt = (_tidy, sp.sqrt) if exact else ((lambda x: x), np.sqrt)
     root = q = None
     if _is_positive(terms[p]):
-        root = _tidy(sp.sqrt(terms[p]) / 2) if exact else np.sqrt(terms[p]) / 2
-        q = tuple(root if r == p else _tidy(K[p][r] / (4 * root)) if exact else K[p][r] / (4 * root)
-                  for r in range(4))
+        root = tidy(sqrt(terms[p]) / 2)                                   # q_p > 0
+        q = tuple(root if r == p else tidy(K[p][r] / (4 * root)) for r in range(4))  # E-43 row
     return Explanation(M=tuple(map(tuple, m)), exact=exact, terms=terms, tied=tied, pivot=p,
                        forced=pivot is not None, row=tuple(K[p]), root=root, q=q)
 
@@ -209,7 +213,8 @@ def _style(exact, latex):
         square=lambda c: f"4{c}²", product=lambda a, b: f"4{a} {b}",
         m=lambda r, c: f"m{r + 1}{c + 1}",
         sqrt=lambda s: f"√{s}" if re.fullmatch(r"[\d.]+", s) else f"√({s})",
-        over=lambda a, b: (f"({a})" if _is_sum(a) else a) + (f" / ({b})" if "·" in b else f" / {b}"),
+        over=lambda a, b: ((f"({a})" if _is_sum(a) else a)
+                           + (f" / ({b})" if "·" in b else f" / {b}")),
         implies="  ⇒  ", le="≤", indent="  ", gap="   ", approx=" ≈ ",
         matrix=lambda rows: "[" + ", ".join(
             "[" + ", ".join(number(x) for x in row) + "]" for row in rows) + "]")
@@ -243,7 +248,8 @@ def _choice(e, s):
                s.text("; the largest term is ") + f"{s.square(COMPONENTS[e.tied[0]])} = {largest}")
         return s.text(f"pivot={e.pivot} forces ") + name + why
     if len(e.tied) == 1:
-        return s.text("the largest is ") + f"{s.square(name)} = {largest}" + s.text(": pivot ") + name
+        return (s.text("the largest is ") + f"{s.square(name)} = {largest}"
+                + s.text(": pivot ") + name)
     rule = s.text(": the tie rule takes the first, ") + name
     if len(e.tied) == 4:
         return s.text("all four equal ") + largest + rule

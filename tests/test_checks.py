@@ -159,6 +159,9 @@ CASES = {
                       "not True/False for each; np.flatnonzero(mask)"),
     "fails: out of range": (checks.check_failing, [[7, 30]], "wrong",
                             "expected matrix numbers n from 0 to 23; got 30"),
+    "fails: a column of numbers": (checks.check_failing, [np.argwhere(np.isin(np.arange(24),
+                                                                           HALF_TURNS))],
+                                   "wrong", "expected matrix numbers n from 0 to 23; got [7]"),
     "fails: a number": (checks.check_failing, [7], "wrong",
                         "expected a list of matrix numbers n (0 to 23"),
 }
