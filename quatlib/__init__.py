@@ -25,6 +25,12 @@ Examples
 array([1., 1., 1., 1.])
 >>> ql.from_matrix(M)
 array([ 0.5, -0.5, -0.5, -0.5])
+
+`explain` writes out the same steps, exactly, the way the homework does; `checks` holds
+the self-checks of the notebooks' exercises.
+
+>>> ql.explain(M).choice
+'all four equal 1: the tie rule takes the first, q_s'
 """
 
 from . import checks, symbolic
@@ -48,8 +54,8 @@ from .rotation import (
 
 __all__ = [
     "COMPONENTS", "Explanation", "KINDS", "TOL", "SingularityError",
-    "checks", "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "det_exact", "explain", "from_axis_angle",
-    "from_axis_images", "from_matrix", "pivot_terms", "plot_pivot_terms",
-    "plot_terms_vs_angle", "plot_triad", "relation_matrix", "signed_permutations",
-    "symbolic", "to_axis_angle", "to_matrix",
+    "checks", "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "det_exact",
+    "explain", "from_axis_angle", "from_axis_images", "from_matrix", "pivot_terms",
+    "plot_pivot_terms", "plot_terms_vs_angle", "plot_triad", "relation_matrix",
+    "signed_permutations", "symbolic", "to_axis_angle", "to_matrix",
 ]

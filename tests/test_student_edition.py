@@ -35,6 +35,19 @@ def test_every_notebook_has_an_exercise_with_a_solution(path):
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=NAMES)
+def test_instructor_edition_not_attempted_then_correct(path):
+    """Stored outputs: each self-check before its solution says 'not attempted yet', the
+    solution's own check 'correct'."""
+    cells = nbformat.read(path, as_version=4).cells
+    solutions = [n for n, c in enumerate(cells) if "solution" in tags(c)]
+    for n in solutions:
+        check, solution = cells[n - 1], cells[n]
+        assert "ql.checks.check_" in check.source
+        assert check.outputs[-1].data["text/plain"].startswith("not attempted yet: ")
+        assert solution.outputs[-1].data["text/plain"].startswith("correct: ")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=NAMES)
 def test_solutions_removed_everything_else_kept(student, path):
     """Same cells in the same order, ids and metadata, minus the solutions; no outputs."""
     instructor = nbformat.read(path, as_version=4)
