@@ -404,3 +404,29 @@ def check_failing(fails):
         return _wrong(problem)
     return _correct(f"dividing by q_s fails on exactly these {len(expected)}, "
                     f"{_kinds(expected)}: 4q_s² = 0, q_s = cos 90° = 0")
+
+
+# --- notebook 04 -------------------------------------------------------------------------
+
+def check_sign_flips(flips):
+    """Exercise 4.1: the n for which scipy's ``Rotation.from_matrix`` returns ``-q`` of quatlib's.
+
+    Examples
+    --------
+    >>> check_sign_flips([2, 4, 6, 7])
+    matrix 7 is not flipped: scipy returns the same q as quatlib there
+    """
+    verdict = _not_attempted(flips, "the list of matrix numbers n where scipy gives -q")
+    if verdict:
+        return verdict
+    from .precision import scipy_from_matrix             # scipy only when this check runs
+    cube = cube_rotations()
+    expected = [int(n) for n in
+                np.flatnonzero((from_matrix(cube) * scipy_from_matrix(cube)).sum(axis=-1) < 0)]
+    problem = _indices(flips, expected, "scipy returns as -q", lambda n:
+                       "is not flipped: scipy returns the same q as quatlib there")
+    if problem:
+        return _wrong(problem)
+    return _correct(f"scipy returns -q on exactly these {len(expected)}, {_kinds(expected)}: "
+                    "each a tie between q_s and a vector component, which scipy breaks the "
+                    "other way")

@@ -178,7 +178,8 @@ def test_verdict(check, args, status, message):
 
 @pytest.mark.parametrize("check", [checks.check_sum_of_terms, checks.check_24,
                                    checks.check_orthogonal, checks.check_pivots,
-                                   checks.check_four_way_ties, checks.check_failing])
+                                   checks.check_four_way_ties, checks.check_failing,
+                                   checks.check_sign_flips])
 @pytest.mark.parametrize("answer", [None, ...], ids=["None", "Ellipsis"])
 def test_unattempted_is_not_a_failure(check, answer):
     """None or ... is 'not attempted yet', saying what to put there."""
@@ -195,3 +196,22 @@ def test_misuse_raises():
     """The M given to check_quaternion is the exercise's, so a bad one is an error."""
     with pytest.raises(ValueError, match="det M = -1"):
         checks.check_quaternion(np.diag([1, 1, -1]), [1, 0, 0, 0])
+
+
+FLIPS = [2, 4, 6, 11, 13, 15, 17]    # ties of q_s with a vector component: scipy takes the latter
+
+
+@pytest.mark.parametrize("answer, status, message", [
+    (FLIPS, "correct", "scipy returns -q on exactly these 7, 3 quarter-turns about face axes "
+                       "and 4 third-turns about body diagonals"),
+    (np.array(FLIPS), "correct", "exactly these 7"),
+    (FLIPS[:-1], "wrong", "you found 6 of 7 that scipy returns as -q; missing: a third-turn "
+                          "about a body diagonal"),
+    (FLIPS + [7], "wrong", "matrix 7 is not flipped: scipy returns the same q as quatlib there"),
+    (FLIPS + [2], "wrong", "matrix 2 is listed twice"),
+    (np.isin(range(24), FLIPS), "wrong", "np.flatnonzero(mask)"),
+])
+def test_sign_flips(answer, status, message):
+    verdict = checks.check_sign_flips(answer)
+    assert verdict.status == status
+    assert message in repr(verdict)
