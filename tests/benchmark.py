@@ -123,17 +123,18 @@ def print_table(rows, reps, accuracy_n, out):
             "compared.")
     say()
     head = (f"{'N':>9}  {'method':<27} {'ns/matrix':>9}  {'ours/scipy':>10}  "
-            f"{'peak extra memory':>17}  {'max error (eps)':>15}  {'near half-turn':>14}")
+            f"{'peak extra memory':>17}  {'error, random':>13}  {'near half-turn':>14}")
     say(head)
     say("-" * len(head))
     for r in rows:
         ratio = f"{r['ratio']:.2f}" if r["ratio"] is not None else ""
         say(f"{r['n']:>9,}  {r['method']:<27} {r['ns']:>9.1f}  {ratio:>10}  "
-            f"{r['memory']:>15.2f} ×  {r['error_random']:>15.2f}  {r['error_half_turn']:>14.2f}")
+            f"{r['memory']:>15.2f} ×  {r['error_random']:>13.2f}  {r['error_half_turn']:>14.2f}")
     say()
     say("ours/scipy: quatlib over its scipy peer (check=False over assume_valid=True, the "
         "others over scipy's default).")
     say("peak extra memory: numpy's allocations during one call, in units of the input's size.")
+    say("error: the largest over the accuracy cases, in eps, against 40-digit references.")
     say()
     big = max(r["n"] for r in rows)
     judged = {r["method"]: r for r in rows if r["n"] == big and r["method"] in GOALS}
