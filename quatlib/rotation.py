@@ -116,7 +116,7 @@ def _as_rotation(M, tol, orthogonal=True):
     _check_tol(tol)
     M = _as_array(M, "a 3×3 rotation matrix", (3, 3))
     err, det = _defects(_entries(M))
-    bad = err > tol
+    bad = ~(err <= tol)                           # NaN too: an overflow in M Mᵀ
     if orthogonal and bad.any():
         raise ValueError(
             f"expected a rotation matrix (M Mᵀ = I within tol={tol:g}); got max |M Mᵀ - I| "
@@ -281,17 +281,31 @@ def _e23(m, pivot):
 
 
 def _nearest(m):
-    """Quaternions of the nearest rotations to the matrices of one block (Horn 1987, Bar-Itzhack).
+    """Quaternions (B, 4) of the rotations nearest the matrices of one block (Horn 1987).
 
-    ``qᵀ K q - 1 = trace(R(q)ᵀ M)`` for unit q, with K from the E-42/E-43 definitions, so the
-    rotation R(q) nearest M in the Frobenius norm has q the top eigenvector of K. The sign
-    makes the component of M's E.2.3 pivot positive, as without orthogonalizing.
+    ``qᵀ K q = |q|² + trace(R(q)ᵀ M)``, with K from the E-42/E-43 definitions, so the
+    rotation R(q) nearest M in the Frobenius norm has q the top eigenvector of K
+    (Bar-Itzhack 2000). The sign makes the component of M's E.2.3 pivot positive.
     """
     K = _stack(relation_entries(m))
-    q = np.einsum("...rc,...c->...r", K, np.linalg.eigh(K)[1][..., -1])  # one power step:
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)                       # eigh's error / ~4
+    q = np.linalg.eigh(K)[1][..., -1]
+    q = np.einsum("...rc,...c->...r", K, q)       # one power step: for a rotation K = 4 q qᵀ,
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)  # so it leaves only its own rounding
     p = choose_pivot(np.diagonal(K, axis1=-2, axis2=-1))[:, None]
-    return (q * np.where(np.take_along_axis(q, p, axis=-1) < 0, -1, 1) + 0.0).T  # no -0.
+    return q * np.where(np.take_along_axis(q, p, axis=-1) < 0, -1, 1) + 0.0    # + 0.0: no -0.
+
+
+def _check_forced_pivot(M, m, pivot):
+    """SingularityError naming every item of M whose E-42 term for ``pivot`` is not positive,
+    if one of block ``m``'s is not."""
+    if (relation_entries(m)[pivot][pivot] > 0).all():
+        return
+    terms = relation_entries(_entries(M))[pivot][pivot]
+    bad, name = ~(terms > 0), COMPONENTS[pivot]
+    raise SingularityError(
+        f"pivot={pivot} forces {name}, but 4{name}² = {terms[bad].flat[0]:.3g} "
+        f"(E-42) {_where(bad)}: cannot divide by {name}",
+        _items(bad) if bad.ndim else [()])
 
 
 def from_matrix(M, *, pivot=None, tol=TOL, orthogonalize=False, check=True):
@@ -373,22 +387,18 @@ def from_matrix(M, *, pivot=None, tol=TOL, orthogonalize=False, check=True):
     stack = M.reshape(-1, 3, 3)
     q = np.empty((len(stack), 4))
     for start in range(0, len(stack), BLOCK):
-        m = stack[start:start + BLOCK].reshape(-1, 9).T.copy().reshape(3, 3, -1)
+        block = slice(start, start + BLOCK)
+        m = stack[block].reshape(-1, 9).T.copy().reshape(3, 3, -1)   # m[r][c]: (B,), contiguous
         if check:
             err, det = _defects(m)
             if not ((orthogonalize | (err <= tol)) & (det > 0)).all():
-                _as_rotation(M, tol, orthogonal=not orthogonalize)   # raises, naming the item
+                _as_rotation(M, tol, orthogonal=not orthogonalize)    # raises, naming the item
         if orthogonalize:
-            q[start:start + BLOCK] = _nearest(m).T
-            continue
-        if pivot is not None and not (relation_entries(m)[pivot][pivot] > 0).all():
-            terms = relation_entries(_entries(M))[pivot][pivot]
-            bad, name = ~(terms > 0), COMPONENTS[pivot]
-            raise SingularityError(
-                f"pivot={pivot} forces {name}, but 4{name}² = {terms[bad].flat[0]:.3g} "
-                f"(E-42) {_where(bad)}: cannot divide by {name}",
-                _items(bad) if bad.ndim else [()])
-        q[start:start + BLOCK] = _e23(m, pivot).T
+            q[block] = _nearest(m)
+        else:
+            if pivot is not None:
+                _check_forced_pivot(M, m, pivot)
+            q[block] = _e23(m, pivot).T
     return q.reshape(M.shape[:-2] + (4,))
 
 
