@@ -280,19 +280,34 @@ def _e23(m, pivot):
     return q
 
 
-def _nearest(m):
-    """Quaternions (B, 4) of the rotations nearest the matrices of one block (Horn 1987).
+NEAR = 1e-3
+"""Up to this ``|M Mᵀ - I|``, ``orthogonalize=True`` refines E.2.3's answer by power steps;
+beyond it, it takes an eigendecomposition."""
+
+
+def _nearest(m, err):
+    """Quaternions (4, B) of the rotations nearest the matrices of one block (Horn 1987).
 
     ``qᵀ K q = |q|² + trace(R(q)ᵀ M)``, with K from the E-42/E-43 definitions, so the
     rotation R(q) nearest M in the Frobenius norm has q the top eigenvector of K
-    (Bar-Itzhack 2000). The sign makes the component of M's E.2.3 pivot positive.
+    (Bar-Itzhack 2000). E.2.3's q is that eigenvector's first guess; within `NEAR`
+    each power step ``q <- K q / |K q|`` shrinks its error by ``|λ₂/λ₁| < 1.2 |M Mᵀ - I|``,
+    so five leave rounding only. Farther off, ``numpy.linalg.eigh``. The sign makes the
+    component of M's E.2.3 pivot positive, as without orthogonalizing.
     """
-    K = _stack(relation_entries(m))
-    q = np.linalg.eigh(K)[1][..., -1]
-    q = np.einsum("...rc,...c->...r", K, q)       # one power step: for a rotation K = 4 q qᵀ,
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)  # so it leaves only its own rounding
-    p = choose_pivot(np.diagonal(K, axis1=-2, axis2=-1))[:, None]
-    return q * np.where(np.take_along_axis(q, p, axis=-1) < 0, -1, 1) + 0.0    # + 0.0: no -0.
+    K = relation_entries(m)
+    q = _e23(m, None)
+    for _ in range(5):
+        q = [sum(K[r][c] * q[c] for c in range(4)) for r in range(4)]
+        q = np.array(q) / np.sqrt(sum(x * x for x in q))
+    far = ~(err <= NEAR)
+    if far.any():
+        K_far = _stack(K)[far]
+        q_far = np.linalg.eigh(K_far)[1][..., -1]
+        q_far = np.einsum("...rc,...c->...r", K_far, q_far)       # and one power step
+        q[:, far] = (q_far / np.linalg.norm(q_far, axis=-1, keepdims=True)).T
+    p = np.argmax([K[r][r] for r in range(4)], axis=0)[None]      # E.2.3's pivot (E-42)
+    return q * np.where(np.take_along_axis(q, p, axis=0) < 0, -1, 1) + 0.0   # + 0.0: no -0.
 
 
 def _check_forced_pivot(M, m, pivot):
@@ -389,12 +404,12 @@ def from_matrix(M, *, pivot=None, tol=TOL, orthogonalize=False, check=True):
     for start in range(0, len(stack), BLOCK):
         block = slice(start, start + BLOCK)
         m = stack[block].reshape(-1, 9).T.copy().reshape(3, 3, -1)   # m[r][c]: (B,), contiguous
-        if check:
+        if check or orthogonalize:
             err, det = _defects(m)
-            if not ((orthogonalize | (err <= tol)) & (det > 0)).all():
-                _as_rotation(M, tol, orthogonal=not orthogonalize)    # raises, naming the item
+        if check and not ((orthogonalize | (err <= tol)) & (det > 0)).all():
+            _as_rotation(M, tol, orthogonal=not orthogonalize)        # raises, naming the item
         if orthogonalize:
-            q[block] = _nearest(m)
+            q[block] = _nearest(m, err).T
         else:
             if pivot is not None:
                 _check_forced_pivot(M, m, pivot)
