@@ -31,6 +31,7 @@ from . import symbolic
 from .cube import (
     KINDS, cube_kinds, cube_names, cube_rotations, det_exact, from_axis_images, signed_permutations,
 )
+from .demo import demo_state, live_view, plot_steps
 from .plots import plot_pivot_terms, plot_terms_vs_angle, plot_triad
 from .relations import COMPONENTS
 from .rotation import (
@@ -47,8 +48,9 @@ from .rotation import (
 
 __all__ = [
     "COMPONENTS", "KINDS", "TOL", "SingularityError",
-    "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "det_exact", "from_axis_angle",
-    "from_axis_images", "from_matrix", "pivot_terms", "plot_pivot_terms",
-    "plot_terms_vs_angle", "plot_triad", "relation_matrix", "signed_permutations",
+    "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "demo_state", "det_exact",
+    "from_axis_angle", "from_axis_images", "from_matrix", "live_view", "pivot_terms",
+    "plot_pivot_terms", "plot_steps", "plot_terms_vs_angle", "plot_triad", "relation_matrix",
+    "signed_permutations",
     "symbolic", "to_axis_angle", "to_matrix",
 ]

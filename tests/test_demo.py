@@ -1,0 +1,164 @@
+"""The live demo's logic (quatlib.demo): what notebook 05 shows is what E.2.3 computes."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+import sympy as sp
+from numpy.testing import assert_allclose, assert_array_equal
+
+import quatlib as ql
+from conftest import CUBE, EPS, EXAMPLE_1, IDS, KINDS, NAMES, raises
+
+AXIS_E4 = np.array([-0.81916073, 0.21949345, -0.52990408])
+"""The rotation axis of Example E-4."""
+
+HALF_TURNS = [n for n, kind in enumerate(KINDS) if kind.endswith("half-turn")]
+
+
+def sides(line):
+    """['4q_s q_i', 'm32 - m23', '0 - 1', '-1'] from a step line, split at its '='."""
+    return [side.strip() for side in line.split("=")]
+
+
+@pytest.mark.parametrize("M", CUBE, ids=IDS)
+def test_values_agree_with_from_matrix(M):
+    state = ql.demo_state(M)
+    assert_array_equal(state["M"], M)
+    assert_array_equal(state["terms"], ql.pivot_terms(M))
+    assert state["pivot"] == ql.choose_pivot(ql.pivot_terms(M))
+    assert_array_equal(state["q"], ql.from_matrix(M))
+
+
+def test_axis_and_angle_give_the_matrix_of_that_rotation():
+    state = ql.demo_state(axis=AXIS_E4, angle=1.0)
+    assert_allclose(state["M"], ql.to_matrix(ql.from_axis_angle(AXIS_E4, 1.0)), rtol=0, atol=0)
+    assert_allclose(state["q"], ql.from_axis_angle(AXIS_E4, 1.0), rtol=0, atol=4 * EPS)
+
+
+@pytest.mark.parametrize("M", CUBE, ids=IDS)
+def test_steps_are_the_e42_and_e43_formulas_of_the_pivot_with_the_numbers_of_m(M):
+    """Each step line: formula == the sympy relation, numbers == the formula at M, value == K."""
+    state = ql.demo_state(M)
+    p, K, symbolic = state["pivot"], ql.relation_matrix(M), ql.symbolic.relation_matrix()
+    m = {str(x): x for x in ql.symbolic.M}                   # the real symbols m11 ... m33
+    at_M = dict(zip(ql.symbolic.M, np.ravel(M)))
+    lhs, formula = sides(state["steps"][0])
+    numbers, value = sides(state["steps"][1])[1:]
+    assert lhs == f"4{ql.COMPONENTS[p]}²"
+    rows = [(p, formula, numbers, value)]
+    others = [r for r in range(4) if r != p]
+    for r, line in zip(others, state["steps"][3::2]):
+        lhs, formula, numbers, value = sides(line)
+        assert lhs == f"4{ql.COMPONENTS[p]} {ql.COMPONENTS[r]}"
+        rows.append((r, formula, numbers, value))
+    for r, formula, numbers, value in rows:
+        assert sp.sympify(formula, locals=m) == symbolic[p, r]
+        assert float(sp.sympify(numbers)) == float(symbolic[p, r].subs(at_M)) == K[p, r] == float(value)
+    for r, line in zip(others, state["steps"][4::2]):
+        assert line.strip().startswith(f"{ql.COMPONENTS[r]} = ")
+        assert float(line.split(" = ")[-1]) == pytest.approx(state["q"][r], abs=1e-6)
+
+
+def test_example_1_steps_are_the_homeworks():
+    """The homework's own lines: 4q_s² = 1 + 0 + 0 + 0 = 1, q_s = 0.5, q_i = -1 / (4 · 0.5)."""
+    steps = ql.demo_state(EXAMPLE_1)["steps"]
+    assert steps[1].split("= ", 1)[1] == "1 + 0 + 0 + 0 = 1"
+    assert steps[2] == "q_s = √1 / 2 = 0.5"
+    assert steps[3:5] == ["4q_s q_i = m32 - m23 = 0 - 1 = -1", "    q_i = -1 / (4 · 0.5) = -0.5"]
+
+
+def test_pivot_is_the_largest_term_and_ties_go_to_the_first():
+    third_turn = ql.demo_state(CUBE[NAMES.index("third-turn +120° about +x+y+z")])
+    assert_array_equal(third_turn["terms"], [1, 1, 1, 1])
+    assert third_turn["pivot"] == 0
+    half_turn = ql.demo_state(CUBE[NAMES.index("face half-turn 180° about +y")])
+    assert half_turn["pivot"] == 2 and half_turn["steps"][0].startswith("4q_j² =")
+
+
+@pytest.mark.parametrize("n", range(24), ids=IDS)
+def test_always_q_s_fails_exactly_on_the_half_turns(n):
+    state = ql.demo_state(CUBE[n])
+    if n in HALF_TURNS:
+        assert state["q_s"] is None and state["q_s_error"] is None
+        assert "4q_s² = 0" in state["q_s_failure"] and "cannot divide by q_s" in state["q_s_failure"]
+        assert len(state["q_s_steps"]) == 2              # the E-42 term, and no division
+    else:
+        assert state["q_s_failure"] is None
+        assert_array_equal(state["q_s"], ql.from_matrix(CUBE[n], pivot=0))
+        assert state["q_s_error"] <= EPS
+
+
+@pytest.mark.parametrize("digits", [None, 8])
+def test_always_q_s_error_grows_as_the_angle_nears_180_degrees(digits):
+    """Closer to 180°, the error grows, about a hundredfold for each tenfold (as 1/q_s²);
+    E.2.3 stays within the rounding of M of the true quaternion."""
+    gaps = np.array([10, 1, 0.1, 0.01])
+    states = [ql.demo_state(axis=AXIS_E4, angle=np.radians(180 - g), digits=digits) for g in gaps]
+    errors = np.array([s["q_s_error"] for s in states])
+    assert np.all(np.diff(errors) > 0)
+    assert errors[-1] / errors[0] > 1e5          # 3 decades closer: about 6 decades worse
+    rounding = 4 * EPS if digits is None else 1e-8
+    for gap, state in zip(gaps, states):
+        true_q = ql.from_axis_angle(AXIS_E4, np.radians(180 - gap))
+        assert_allclose(np.abs(state["q"] @ true_q), 1, rtol=0, atol=rounding)
+
+
+def test_digits_round_m_like_a_printed_matrix():
+    state = ql.demo_state(axis=AXIS_E4, angle=1.0, digits=8)
+    assert_array_equal(state["M"], ql.to_matrix(ql.from_axis_angle(AXIS_E4, 1.0)).round(8))
+    assert_array_equal(state["q"], ql.from_matrix(state["M"]))
+
+
+@pytest.mark.parametrize("kwargs, parts", [
+    ({}, ["either M, or both axis and angle", "got none of them"]),
+    ({"M": EXAMPLE_1, "axis": [1, 0, 0], "angle": 1}, ["got M and axis and angle"]),
+    ({"axis": [1, 0, 0]}, ["both axis and angle", "got axis"]),
+    ({"angle": 1.0}, ["both axis and angle", "got angle"]),
+    ({"M": CUBE}, ["one rotation matrix, shape (3, 3)", "got shape (24, 3, 3)"]),
+    ({"M": 2 * EXAMPLE_1}, ["expected a rotation matrix"]),
+    ({"axis": [[1, 0, 0]] * 2, "angle": 1.0}, ["one axis, shape (3,)", "got shapes (2, 3) and ()"]),
+    ({"axis": [0, 0, 0], "angle": 1.0}, ["nonzero axis"]),
+    ({"M": EXAMPLE_1, "digits": 2.5}, ["digits=None or a whole number", "got 2.5"]),
+    ({"M": EXAMPLE_1, "digits": True}, ["got True"]),
+    ({"M": EXAMPLE_1, "digits": -1}, ["from 0 to 16", "got -1"]),
+], ids=["nothing", "everything", "axis only", "angle only", "a stack", "not a rotation",
+        "two axes", "zero axis", "fractional digits", "digits=True", "negative digits"])
+def test_bad_input_says_what_was_expected_and_what_came(kwargs, parts):
+    with raises(*parts):
+        ql.demo_state(**kwargs)
+
+
+@pytest.fixture
+def shown(monkeypatch):
+    """The figures live_view passes to plt.show, collected instead of shown."""
+    figures = []
+    monkeypatch.setattr(plt, "show", lambda: figures.append(plt.gcf()))
+    yield figures
+    plt.close("all")
+
+
+def test_live_view_prints_both_quaternions_and_draws_the_pivot_highlighted(shown, capsys):
+    ql.live_view(azimuth=165, elevation=-32, degrees=179.99, digits=8)
+    text = capsys.readouterr().out
+    a, e = np.radians(165), np.radians(-32)
+    axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
+    state = ql.demo_state(axis=axis, angle=np.radians(179.99), digits=8)
+    assert "q by E.2.3 (pivot q_i): (" + ", ".join(f"{x:+.6f}" for x in state["q"]) + ")" in text
+    assert f"off from E.2.3 by {state['q_s_error']:.1e}" in text
+    [fig] = shown
+    bars = fig.axes[0].patches
+    assert_allclose([bar.get_height() for bar in bars], state["terms"])
+    assert bars[state["pivot"]].get_linewidth() > 0
+    assert sum(bar.get_linewidth() > 0 for bar in bars) == 1
+
+
+def test_live_view_of_a_half_turn_shows_the_failure(shown, capsys):
+    ql.live_view(name="edge half-turn 180° about +x+y")
+    assert "q by always q_s:       fails  (pivot=0 forces q_s" in capsys.readouterr().out
+    assert len(shown) == 1
+
+
+def test_live_view_rejects_an_unknown_name(shown):
+    with raises("one of the 24 cube_names()", "got 'half-turn'"):
+        ql.live_view(name="half-turn")
+    assert shown == []
