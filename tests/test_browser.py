@@ -1,0 +1,229 @@
+"""Every notebook in JupyterLab, in a real browser: it runs, shows no error, draws its figures;
+and in notebook 05, moving the angle slider changes the quaternion shown.
+
+JupyterLab serves a temporary copy of notebooks/ (running cells and autosaving there leave the
+committed notebooks alone) on 127.0.0.1, a free port, with a random token. Playwright drives
+Debian's chromium (`apt-get install chromium`); no browser is ever downloaded. Screenshots go
+to screenshots/ (ignored by git). Without chromium the test is skipped, unless
+QUATLIB_BROWSER=required (as .ci/run sets it), when it fails.
+"""
+
+import json
+import os
+import re
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import quatlib as ql
+
+pytestmark = pytest.mark.browser
+
+ROOT = Path(__file__).parents[1]
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+SCREENSHOTS = ROOT / "screenshots"
+CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync", "--no-first-run"]
+SETTINGS = {   # JupyterLab user settings for the test: no news toast, every cell in the DOM
+    "@jupyterlab/apputils-extension/notification": {"fetchNews": "false",
+                                                    "checkForUpdates": False},
+    "@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"},
+}
+RUN_TIMEOUT_MS = 180_000
+Q_LINE = re.compile(r"q by E\.2\.3 \(pivot q_[sijk]\): \(([^)]*)\)")
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    path = shutil.which("chromium")
+    if path is None:
+        reason = "Debian's chromium is not on PATH (apt-get install chromium)"
+        if os.environ.get("QUATLIB_BROWSER") == "required":
+            pytest.fail(f"QUATLIB_BROWSER=required, but {reason}")
+        pytest.skip(f"{reason}; set QUATLIB_BROWSER=required to make this a failure")
+    return path
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def lab(chromium, tmp_path_factory):
+    """(base URL, token) of a JupyterLab serving a copy of the notebooks; stopped afterwards."""
+    tmp = tmp_path_factory.mktemp("lab")
+    root = tmp / "notebooks"
+    shutil.copytree(ROOT / "notebooks", root, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    for name, values in SETTINGS.items():
+        path = tmp / "settings" / f"{name}.jupyterlab-settings"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(values), encoding="utf-8")
+    env = {**os.environ, "JUPYTERLAB_SETTINGS_DIR": str(tmp / "settings"),
+           "JUPYTERLAB_WORKSPACES_DIR": str(tmp / "workspaces"),
+           "JUPYTER_RUNTIME_DIR": str(tmp / "runtime")}
+    port, token = free_port(), secrets.token_hex(16)
+    log = open(tmp / "lab.log", "w+", encoding="utf-8")
+    server = subprocess.Popen(
+        [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--ip=127.0.0.1",
+         f"--port={port}", f"--IdentityProvider.token={token}", "--allow-root",
+         f"--ServerApp.root_dir={root}"],
+        stdout=log, stderr=subprocess.STDOUT, env=env)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2):
+                    break
+            except OSError:
+                if server.poll() is not None or time.monotonic() > deadline:
+                    log.seek(0)
+                    pytest.fail(f"JupyterLab did not answer on {base} within 60 s:\n{log.read()}")
+                time.sleep(0.25)
+        yield base, token
+    finally:
+        server.terminate()
+        try:
+            server.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+        log.close()
+
+
+@pytest.fixture(scope="module")
+def browser(chromium):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+        yield browser
+        browser.close()
+
+
+@pytest.fixture
+def page(browser, lab):
+    """A fresh browser page; afterwards its notebook's kernel is shut down."""
+    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    yield context.new_page()
+    context.close()
+    base, token = lab
+    for session in api(base, token, "sessions"):
+        api(base, token, f"sessions/{session['id']}", method="DELETE")
+
+
+def api(base, token, path, method="GET"):
+    request = urllib.request.Request(f"{base}/api/{path}?token={token}", method=method)
+    with urllib.request.urlopen(request, timeout=10) as response:
+        return json.loads(response.read() or "null")
+
+
+def menu(page, *labels):
+    """Click through the menu bar, e.g. menu(page, "Run", "Run All Cells")."""
+    page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(f"^{labels[0]}$")).click()
+    for label in labels[1:]:
+        page.locator(".lm-Menu-itemLabel", has_text=re.compile(f"^{re.escape(label)}$")).click()
+
+
+PROMPTS = """() => [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')]
+                   .map(p => p.textContent.trim())"""
+
+
+def run_all_cells(page, base, token, name):
+    """Open notebook ``name``, clear its stored outputs, run all its cells from the Run menu,
+    and wait until every cell has run, or the run stopped at an error. Returns the prompts."""
+    page.goto(f"{base}/lab/tree/{name}?reset&token={token}")    # reset: no tabs from before
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                           timeout=RUN_TIMEOUT_MS)
+    deadline = time.monotonic() + 60           # the kernel may be replaced once while it starts
+    while not [s for s in api(base, token, "sessions") if s["path"] == name
+               and s["kernel"]["execution_state"] == "idle"] or len(api(base, token, "kernels")) != 1:
+        assert time.monotonic() < deadline, f"the kernel of {name} did not settle in 60 s"
+        time.sleep(0.25)
+    menu(page, "Edit", "Clear Outputs of All Cells")
+    menu(page, "Run", "Run All Cells")
+    page.wait_for_function(
+        """() => {
+            const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')]
+                            .map(p => p.textContent);
+            const stopped = document.querySelector('[data-mime-type="application/vnd.jupyter.stderr"]')
+                            && !prompts.some(p => p.includes('*'));
+            return stopped || (prompts.length > 0 && prompts.every(p => /\\[\\d+\\]/.test(p)));
+        }""", timeout=RUN_TIMEOUT_MS)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                           timeout=RUN_TIMEOUT_MS)
+    return page.evaluate(PROMPTS)
+
+
+def stored_figures(path):
+    """How many figures the committed notebook stores in its outputs."""
+    nb = json.loads(path.read_text(encoding="utf-8"))
+    return sum("image/png" in output.get("data", {})
+               for cell in nb["cells"] for output in cell.get("outputs", []))
+
+
+def shown_q(page):
+    """The quaternion notebook 05 shows, as numbers, and the text it was read from."""
+    text = page.locator(".widget-output").inner_text()
+    return np.array([float(x) for x in Q_LINE.search(text).group(1).split(",")]), text
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_notebook_runs_in_the_browser(page, lab, path):
+    base, token = lab
+    SCREENSHOTS.mkdir(exist_ok=True)
+    try:
+        prompts = run_all_cells(page, base, token, path.name)
+    finally:
+        page.screenshot(path=SCREENSHOTS / f"{path.stem}.png")
+    stderr = page.locator('[data-mime-type="application/vnd.jupyter.stderr"]')
+    assert stderr.count() == 0, f"{path.name} shows errors or warnings:\n" + "\n---\n".join(
+        stderr.all_inner_texts())
+    assert prompts == [f"[{n}]:" for n in range(1, len(prompts) + 1)]
+
+    images = page.locator(".jp-RenderedImage img")
+    assert images.count() >= stored_figures(path), f"{path.name} shows fewer figures than it stores"
+    page.wait_for_function("""() => [...document.querySelectorAll('.jp-RenderedImage img')]
+                                     .every(img => img.complete)""")
+    widths = images.evaluate_all("images => images.map(img => img.naturalWidth)")
+    assert all(w > 0 for w in widths), f"{path.name}: figures that did not render: {widths}"
+
+    if path.name.startswith("05_"):
+        check_the_angle_slider(page, path)
+
+
+def check_the_angle_slider(page, path):
+    """Three presses of → on the angle slider: the angle and the quaternion shown follow."""
+    assert page.locator(".widget-output .jp-RenderedImage img").count() == 1
+    q_before, text_before = shown_q(page)
+    slider = page.locator(".widget-slider", has=page.locator("label", has_text="angle θ"))
+    readout = slider.locator(".widget-readout")
+    degrees_before = float(readout.inner_text())
+    slider.locator(".noUi-handle").focus()
+    for _ in range(3):
+        page.keyboard.press("ArrowRight")
+    degrees = float(readout.inner_text())
+    page.wait_for_function("text => document.querySelector('.widget-output').innerText"
+                           ".startsWith(text)", arg=f"{degrees:g}° about", timeout=30_000)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']")
+    page.wait_for_selector(".widget-output .jp-RenderedImage img")
+    q_after, text_after = shown_q(page)
+    slider.scroll_into_view_if_needed()
+    page.screenshot(path=SCREENSHOTS / f"{path.stem}-slider.png")
+
+    assert degrees == pytest.approx(degrees_before + 0.03)
+    assert not np.allclose(q_after, q_before, rtol=0, atol=1e-6)
+    a, e = np.radians(165), np.radians(-32)            # the sliders' axis, as notebook 05 sets it
+    axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
+    expected = ql.demo_state(axis=axis, angle=np.radians(degrees))["q"]
+    np.testing.assert_allclose(q_after, expected, rtol=0, atol=5e-7)
