@@ -13,8 +13,9 @@ import numpy as np
 from .cube import cube_names, cube_rotations
 from .plots import plot_pivot_terms, plot_triad
 from .relations import COMPONENTS, relation_entries
-from .rotation import TOL, SingularityError, choose_pivot, from_axis_angle, from_matrix, \
-    relation_matrix, to_matrix
+from .rotation import (
+    TOL, SingularityError, choose_pivot, from_axis_angle, from_matrix, relation_matrix, to_matrix,
+)
 
 
 class _Text(str):
@@ -174,7 +175,7 @@ def live_view(name=None, azimuth=30.0, elevation=20.0, degrees=120.0, digits=Non
         a, e = np.radians(azimuth), np.radians(elevation)
         axis = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
         state = demo_state(axis=axis, angle=np.radians(degrees), digits=digits)
-        title = (f"{degrees:g}° about ({axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f})")
+        title = f"{degrees:g}° about ({axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f})"
     else:
         names = cube_names()
         if name not in names:
