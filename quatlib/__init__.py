@@ -37,6 +37,7 @@ from . import checks, symbolic
 from .cube import (
     KINDS, cube_kinds, cube_names, cube_rotations, det_exact, from_axis_images, signed_permutations,
 )
+from .demo import demo_state, live_view, plot_steps
 from .explain import Explanation, explain
 from .plots import plot_pivot_terms, plot_terms_vs_angle, plot_triad
 from .relations import COMPONENTS
@@ -54,8 +55,8 @@ from .rotation import (
 
 __all__ = [
     "COMPONENTS", "Explanation", "KINDS", "TOL", "SingularityError",
-    "checks", "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "det_exact",
-    "explain", "from_axis_angle", "from_axis_images", "from_matrix", "pivot_terms",
-    "plot_pivot_terms", "plot_terms_vs_angle", "plot_triad", "relation_matrix",
-    "signed_permutations", "symbolic", "to_axis_angle", "to_matrix",
+    "checks", "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "demo_state",
+    "det_exact", "explain", "from_axis_angle", "from_axis_images", "from_matrix", "live_view",
+    "pivot_terms", "plot_pivot_terms", "plot_steps", "plot_terms_vs_angle", "plot_triad",
+    "relation_matrix", "signed_permutations", "symbolic", "to_axis_angle", "to_matrix",
 ]
