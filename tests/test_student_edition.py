@@ -12,6 +12,9 @@ from nbclient import NotebookClient
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 NAMES = [path.name for path in NOTEBOOKS]
+DEMOS = {"05_live_demo.ipynb"}
+"""Lecture demos: for the instructor to show, with no exercises."""
+EXERCISED = [path for path in NOTEBOOKS if path.name not in DEMOS]
 
 
 def tags(cell):
@@ -27,8 +30,8 @@ def student(tmp_path_factory):
     return outdir
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=NAMES)
-def test_every_notebook_has_an_exercise_with_a_solution(path):
+@pytest.mark.parametrize("path", EXERCISED, ids=[path.name for path in EXERCISED])
+def test_every_notebook_but_the_demos_has_an_exercise_with_a_solution(path):
     nb = nbformat.read(path, as_version=4)
     assert any(c.cell_type == "markdown" and "### Exercise" in c.source for c in nb.cells)
     assert any("solution" in tags(c) for c in nb.cells)
@@ -62,7 +65,8 @@ def test_solutions_removed_everything_else_kept(student, path):
         if cell.cell_type == "code":
             assert cell.outputs == [] and cell.execution_count is None
     solutions = [c.source for c in instructor.cells if "solution" in tags(c)]
-    assert solutions and not any(s in c.source for s in solutions for c in nb.cells)
+    assert solutions or path.name in DEMOS
+    assert not any(s in c.source for s in solutions for c in nb.cells)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -72,7 +76,7 @@ def test_student_edition_runs_and_every_check_is_not_attempted(student, name):
     NotebookClient(nb, timeout=300, kernel_name="python3",
                    resources={"metadata": {"path": str(student)}}).execute()
     checks = [c for c in nb.cells if c.cell_type == "code" and "ql.checks.check_" in c.source]
-    assert checks
+    assert checks or name in DEMOS
     for cell in checks:
         [output] = cell.outputs
         assert output.data["text/plain"].startswith("not attempted yet: ")
