@@ -150,20 +150,24 @@ def _vector(x):
     return "(" + ", ".join(f"{v:+.6f}" for v in x) + ")"
 
 
-def live_view(name=None, azimuth=30.0, elevation=20.0, degrees=120.0, digits=None):
+SLIDERS = "axis and angle of the sliders"
+"""The first choice of notebook 05's matrix menu: not one of the 24, but the sliders' rotation."""
+
+
+def live_view(name=SLIDERS, azimuth=30.0, elevation=20.0, degrees=120.0, printed=False):
     """Print and draw `demo_state` of one rotation: the callback of notebook 05's widgets.
 
     Parameters
     ----------
-    name : str, optional
-        One of `quatlib.cube_names`; if given, that exact integer matrix is shown and the
-        axis and angle are ignored.
+    name : str
+        One of `quatlib.cube_names`, for that exact integer matrix (the axis and angle are
+        then ignored), or `SLIDERS`, for the rotation of the axis and angle.
     azimuth, elevation : float
         Direction of the rotation axis in degrees: ``(cos e cos a, cos e sin a, sin e)``.
     degrees : float
         The rotation angle in degrees.
-    digits : int, optional
-        Round M to this many decimals first, as `demo_state` does.
+    printed : bool
+        Round M to 8 decimals first, as a printed matrix (Example E-4 prints 8).
 
     It prints M and both quaternions, then shows (``plt.show()``) a figure: the E-42
     terms with the pivot highlighted, the rotated axes, and the steps of E.2.3 next to
@@ -171,7 +175,8 @@ def live_view(name=None, azimuth=30.0, elevation=20.0, degrees=120.0, digits=Non
     """
     import matplotlib.pyplot as plt      # only here: importing quatlib touches no pyplot state
 
-    if name is None:
+    digits = 8 if printed else None
+    if name == SLIDERS:
         a, e = np.radians(azimuth), np.radians(elevation)
         axis = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
         state = demo_state(axis=axis, angle=np.radians(degrees), digits=digits)
@@ -179,7 +184,7 @@ def live_view(name=None, azimuth=30.0, elevation=20.0, degrees=120.0, digits=Non
     else:
         names = cube_names()
         if name not in names:
-            raise ValueError(f"expected name=None or one of the 24 cube_names(), e.g. "
+            raise ValueError(f"expected name=SLIDERS or one of the 24 cube_names(), e.g. "
                              f"{names[7]!r}; got {name!r}")
         state = demo_state(cube_rotations()[names.index(name)], digits=digits)
         title = name

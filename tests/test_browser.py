@@ -200,6 +200,7 @@ def test_notebook_runs_in_the_browser(page, lab, path):
 
     if path.name.startswith("05_"):
         check_the_angle_slider(page, path)
+        check_the_slideshow(page, path)
 
 
 def check_the_angle_slider(page, path):
@@ -227,3 +228,35 @@ def check_the_angle_slider(page, path):
     axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
     expected = ql.demo_state(axis=axis, angle=np.radians(degrees))["q"]
     np.testing.assert_allclose(q_after, expected, rtol=0, atol=5e-7)
+
+
+def check_the_slideshow(page, path):
+    """The demo in the RISE slideshow: its widgets render (not as text, rise#119), and
+    dragging the angle slider there updates the output too."""
+    menu(page, "File", "Save Notebook")
+    page.keyboard.press("Control+Shift+C")
+    page.fill(".lm-CommandPalette-input", "Reveal Slideshow")
+    with page.context.expect_page() as opened:
+        page.keyboard.press("Enter")
+    rise = opened.value
+    rise.wait_for_selector(".reveal .slides", timeout=RUN_TIMEOUT_MS)
+    slider = rise.locator(".widget-slider", has=rise.locator("label", has_text="angle θ"))
+    slider.wait_for(timeout=60_000)
+    assert rise.locator(".jp-OutputArea-output", has_text="VBox(children").count() == 0
+    readout = slider.locator(".widget-readout")
+    degrees_before = float(readout.inner_text())
+    box = slider.locator(".noUi-handle").bounding_box()
+    rise.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    rise.mouse.down()
+    rise.mouse.move(box["x"] + box["width"] / 2 + 40, box["y"] + box["height"] / 2, steps=5)
+    rise.mouse.up()
+    degrees = float(readout.inner_text())
+    assert degrees > degrees_before
+    rise.wait_for_function("text => [...document.querySelectorAll('.widget-output')]"
+                           ".some(o => o.innerText.startsWith(text))",
+                           arg=f"{degrees:g}° about", timeout=30_000)
+    rise.wait_for_function("() => [...document.querySelectorAll('.widget-output img')]"
+                           ".some(img => img.complete && img.naturalWidth > 0)", timeout=30_000)
+    rise.wait_for_timeout(1000)                 # let the new figure paint, for the screenshot
+    rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow.png")
+    rise.close()

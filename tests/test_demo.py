@@ -138,7 +138,7 @@ def shown(monkeypatch):
 
 
 def test_live_view_prints_both_quaternions_and_draws_the_pivot_highlighted(shown, capsys):
-    ql.live_view(azimuth=165, elevation=-32, degrees=179.99, digits=8)
+    ql.live_view(azimuth=165, elevation=-32, degrees=179.99, printed=True)
     text = capsys.readouterr().out
     a, e = np.radians(165), np.radians(-32)
     axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
