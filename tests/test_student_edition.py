@@ -13,7 +13,9 @@ ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 NAMES = [path.name for path in NOTEBOOKS]
 DEMOS = {"05_live_demo.ipynb"}
-"""Lecture demos: for the instructor to show, with no exercises."""
+"""Lecture demos: for the instructor to show, with no exercises. Their student edition is
+the notebook without outputs; nbval and the browser test run them. (nbclient, used below,
+now and then waits out its whole timeout on the widget demo with the kernel already idle.)"""
 EXERCISED = [path for path in NOTEBOOKS if path.name not in DEMOS]
 
 
@@ -69,14 +71,14 @@ def test_solutions_removed_everything_else_kept(student, path):
     assert not any(s in c.source for s in solutions for c in nb.cells)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", [path.name for path in EXERCISED])
 def test_student_edition_runs_and_every_check_is_not_attempted(student, name):
     """Executed top to bottom: no error, nothing on stderr, every self-check 'not attempted yet'."""
     nb = nbformat.read(student / name, as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3",
                    resources={"metadata": {"path": str(student)}}).execute()
     checks = [c for c in nb.cells if c.cell_type == "code" and "ql.checks.check_" in c.source]
-    assert checks or name in DEMOS
+    assert checks
     for cell in checks:
         [output] = cell.outputs
         assert output.data["text/plain"].startswith("not attempted yet: ")
