@@ -18,7 +18,7 @@ import numpy as np
 import sympy as sp
 
 from .cube import KINDS, cube_kinds, cube_rotations, det_exact
-from .explain import explain
+from .explain import _and, explain
 from .relations import COMPONENTS
 from .rotation import TOL, _as_rotation, choose_pivot, from_matrix, pivot_terms
 from .symbolic import M as M_SYMBOLS
@@ -79,10 +79,6 @@ _KIND_PHRASES = {
     "third-turn": ("a third-turn about a body diagonal", "{} third-turns about body diagonals"),
     "edge half-turn": ("a half-turn about an edge axis", "{} half-turns about edge axes"),
 }
-
-
-def _and(phrases):
-    return phrases[0] if len(phrases) == 1 else ", ".join(phrases[:-1]) + " and " + phrases[-1]
 
 
 def _kinds(indices):

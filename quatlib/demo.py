@@ -14,7 +14,8 @@ from .cube import cube_names, cube_rotations
 from .plots import plot_pivot_terms, plot_triad
 from .relations import COMPONENTS, relation_entries
 from .rotation import (
-    TOL, SingularityError, choose_pivot, from_axis_angle, from_matrix, relation_matrix, to_matrix,
+    TOL, SingularityError, _as_rotation, choose_pivot, from_axis_angle, from_matrix,
+    relation_matrix, to_matrix,
 )
 
 
@@ -117,9 +118,9 @@ def demo_state(M=None, *, axis=None, angle=None, digits=None, tol=TOL):
             raise ValueError(f"expected one axis, shape (3,), and one angle; got shapes "
                              f"{np.shape(axis)} and {np.shape(angle)}")
         M = to_matrix(from_axis_angle(axis, angle))
-    if relation_matrix(M, tol=tol).shape != (4, 4):    # checks that M is a rotation
-        raise ValueError(f"expected one rotation matrix, shape (3, 3); got shape {np.shape(M)}")
-    M = np.asarray(M, dtype=float)
+    M = _as_rotation(M, tol)
+    if M.shape != (3, 3):
+        raise ValueError(f"expected one rotation matrix, shape (3, 3); got shape {M.shape}")
     if digits is not None:
         M = M.round(digits)
     K = relation_matrix(M, tol=tol)
