@@ -51,6 +51,7 @@ from .explain import Explanation, explain
 from .opk import from_opk, to_opk
 from .plots import (
     plot_errors, plot_opk_errors, plot_opk_step, plot_pivot_terms, plot_terms_vs_angle, plot_triad,
+    show,
 )
 from .relations import COMPONENTS
 from .rotation import (
@@ -71,5 +72,5 @@ __all__ = [
     "det_exact", "exercises", "explain", "from_axis_angle", "from_axis_images", "from_matrix",
     "from_opk", "live_view", "pivot_terms", "plot_errors", "plot_opk_errors", "plot_opk_step",
     "plot_pivot_terms", "plot_steps", "plot_terms_vs_angle", "plot_triad", "relation_matrix",
-    "signed_permutations", "symbolic", "to_axis_angle", "to_matrix", "to_opk",
+    "show", "signed_permutations", "symbolic", "to_axis_angle", "to_matrix", "to_opk",
 ]

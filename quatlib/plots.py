@@ -1,7 +1,8 @@
 """Plot helpers: each draws on the matplotlib ``ax`` it is given and returns it.
 
 They change no global state (no pyplot, no rcParams); make the figure yourself,
-e.g. ``fig, ax = plt.subplots(layout="constrained")``.
+e.g. ``fig, ax = plt.subplots(layout="constrained")``, and end the cell with
+``show(fig, alt)``, which gives the figure its alt text.
 """
 
 import textwrap
@@ -267,3 +268,26 @@ def plot_opk_errors(ax, offsets, errors, *, locked=None):
            ylabel="error (degrees)")
     ax.legend(fontsize="small")
     return ax
+
+
+def show(fig, alt):
+    """Display ``fig`` in the notebook with the alt text ``alt``, then close it.
+
+    ``alt`` is one sentence saying what the figure shows, for readers who cannot see it
+    (a screen reader, a text-only export). It is stored in the output's metadata,
+    ``{"image/png": {"alt": alt}}``, which the course's HTML handouts turn into the image's
+    ``alt`` attribute. Closing the figure keeps the notebook from showing it a second time
+    when the cell ends.
+    """
+    from matplotlib.figure import Figure
+
+    if not isinstance(fig, Figure):
+        raise ValueError(f"expected fig to be a matplotlib Figure; got {type(fig).__name__}")
+    if not isinstance(alt, str) or not alt.strip() or "\n" in alt or not alt.rstrip().endswith("."):
+        raise ValueError(f"expected alt to be one sentence on one line, ending with a full stop; "
+                         f"got {alt!r}")
+    import matplotlib.pyplot as plt      # only here, to close fig: it holds no other state
+    from IPython.display import display
+
+    display(fig, metadata={"image/png": {"alt": alt.strip()}})
+    plt.close(fig)

@@ -94,3 +94,33 @@ def test_terms_vs_angle_rejects_mismatched_shapes():
     """73 angles need 73 rows of four terms."""
     with raises("(n,)", "(n, 4)", "(73,)", "(72, 4)"):
         ql.plot_terms_vs_angle(axes(), ANGLES, TERMS[1:])
+
+
+def test_show_stores_the_alt_text_and_closes_the_figure(monkeypatch):
+    import matplotlib.pyplot as plt
+    import IPython.display
+
+    shown = []
+    monkeypatch.setattr(IPython.display, "display", lambda fig, metadata: shown.append(metadata))
+    fig, ax = plt.subplots()
+    ql.show(fig, "An empty plot. ")
+    assert shown == [{"image/png": {"alt": "An empty plot."}}]
+    assert not plt.fignum_exists(fig.number)
+
+
+@pytest.mark.parametrize("fig, alt, message", [
+    (None, "A plot.", "expected fig to be a matplotlib Figure; got NoneType"),
+    ("fig", "A plot.", "got str"),
+    ("figure", "", "one sentence"),
+    ("figure", "A plot", "ending with a full stop"),
+    ("figure", "A plot.\nAnd more.", "on one line"),
+    ("figure", ["A plot."], "got ['A plot.']"),
+])
+def test_show_refuses_what_is_not_a_figure_and_a_sentence(fig, alt, message):
+    import matplotlib.pyplot as plt
+
+    if fig == "figure":
+        fig = plt.figure()
+    with raises(message):
+        ql.show(fig, alt)
+    plt.close("all")
