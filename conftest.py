@@ -8,7 +8,11 @@ def pytest_collection_modifyitems(items):
     """Under pytest-xdist (``-n 2 --dist loadgroup``): the cells of one notebook run in one
     kernel, so each notebook is one group; the browser tests share one JupyterLab, and the
     student-edition and grading tests share one grading run, so each of those is a group too.
-    Everything else is spread test by test."""
+    Everything else is spread test by test.
+
+    The longest groups go first (browser, then grading, then the notebooks), so that the short
+    tests fill the gaps at the end instead of one long group starting last."""
+    first = {"browser": 0, "grading": 1}
     for item in items:
         path = item.path
         if path.suffix == ".ipynb":
@@ -20,3 +24,9 @@ def pytest_collection_modifyitems(items):
         else:
             continue
         item.add_marker(pytest.mark.xdist_group(group))
+    items.sort(key=lambda item: first.get(_group(item), 2 if item.path.suffix == ".ipynb" else 3))
+
+
+def _group(item):
+    mark = item.get_closest_marker("xdist_group")
+    return mark.args[0] if mark else None

@@ -160,14 +160,21 @@ def graded(student, tmp_path_factory):
     (subs / "loop").rename(loop / "loop")
 
     def grade(folder, out, timeout):
-        return subprocess.run([sys.executable, str(root / "scripts" / "grade.py"), str(folder),
-                               "--out", str(out), "--feedback", str(tmp / "feedback"),
-                               "--executed", str(tmp / "executed"), "--timeout", str(timeout),
-                               "--jobs", "2"], capture_output=True, text=True)
+        """Start grading ``folder``: the endless loop waits out its deadline while the rest runs."""
+        return subprocess.Popen([sys.executable, str(root / "scripts" / "grade.py"), str(folder),
+                                 "--out", str(out), "--feedback", str(tmp / "feedback"),
+                                 "--executed", str(tmp / "executed"), "--timeout", str(timeout),
+                                 "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+
+    def finished(process):
+        stdout, stderr = process.communicate(timeout=600)
+        return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
 
     out = tmp / "gradebook.csv"
-    run = grade(subs, out, 120)
     endless = grade(loop, tmp / "endless.csv", 3)
+    run = grade(subs, out, 120)
+    run, endless = finished(run), finished(endless)
     return {"run": run, "endless": endless, "out": out, "endless_out": tmp / "endless.csv",
             "feedback": tmp / "feedback", "executed": tmp / "executed", "submissions": subs,
             "students": sorted(p.name for p in subs.iterdir())}

@@ -6,7 +6,6 @@ from numpy.testing import assert_array_equal
 
 import quatlib as ql
 from conftest import CUBE, raises
-from quatlib import precision
 
 N = 2 * ql.rotation.BLOCK + 17                    # three blocks, the last one short
 
@@ -26,9 +25,11 @@ def e23_reference(M, pivot=None):
 def stacks():
     rng = np.random.default_rng(3)
     q = rng.standard_normal((N, 4))
-    near = precision.exact_near_half_turns(rng.standard_normal((N, 3)), rng.uniform(0, 1e-6, N))
+    # Bit-for-bit against the reference needs float rotations near half-turns, not exact ones
+    # (tests/test_precision.py measures the accuracy against 40-digit references).
+    near = ql.from_axis_angle(rng.standard_normal((N, 3)), np.pi - rng.uniform(0, 1e-6, N))
     return {"random": ql.to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True)),
-            "near half-turns": precision.rounded_matrices(near),
+            "near half-turns": ql.to_matrix(near),
             "the 24": CUBE.astype(float)}
 
 
