@@ -156,6 +156,13 @@ def _index_set(answer, expected, why_not, what):
 
 # --- notebook 01 -------------------------------------------------------------------------
 
+def answer_sum_of_terms():
+    """Exercise 1.1's answer as a notebook would assign it: ``(total,)``, from sympy's K."""
+    from .symbolic import relation_matrix
+    K = relation_matrix()
+    return (sum(K[p, p] for p in range(4)),)
+
+
 def check_sum_of_terms(total):
     """Exercise 1.1: the sum of the four E-42 terms, built from sympy's m11 ... m33.
 
@@ -200,7 +207,7 @@ def check_sum_of_terms(total):
     if others:
         return _wrong(f"expected an expression in m11 ... m33 only; it also has "
                       f"{', '.join(sorted(map(str, others)))}")
-    if expanded.free_symbols or expanded != 4:
+    if expanded.free_symbols or expanded != sp.expand(answer_sum_of_terms()[0]):
         text = sp.sstr(expanded)
         return _wrong(f"the sum expands to {text[:60]}: add all four diagonal entries "
                       "K[0, 0] ... K[3, 3], each once",
@@ -214,6 +221,11 @@ def check_sum_of_terms(total):
 ROUNDING = 1e-9
 """How far a float entry may lie from 0 or ±1 and still count as it (a matrix computed
 with sines and cosines holds 6e-17 where it means 0)."""
+
+
+def answer_24():
+    """Exercise 2.1's answer: ``(my_24,)``, the matrices of `cube_rotations`."""
+    return (cube_rotations(),)
 
 
 def check_24(Ms):
@@ -258,7 +270,7 @@ def check_24(Ms):
         again = [k for k in range(n + 1, len(keys)) if keys[k] == key]
         if again:
             return _wrong(f"matrix {n} appears again as matrix {again[0]}")
-    cube = {m.astype(int).tobytes() for m in cube_rotations()}
+    cube = {m.astype(int).tobytes() for m in answer_24()[0]}
     if len(keys) < len(cube):
         return _wrong(f"your {len(keys)} matrices are all rotations that send the axes onto "
                       "± axes, each once, but some are missing",
@@ -266,6 +278,12 @@ def check_24(Ms):
                       "opposite corners, through the midpoints of opposite edges")
     return _correct("all 24 rotations, each once: the identity, 6 quarter-turns, 3 face "
                     "half-turns, 8 third-turns, 6 edge half-turns")
+
+
+def answer_orthogonal():
+    """Exercise 2.2's answer: ``(products,)``, M Mᵀ of each `cube_rotations`, in integers."""
+    cube = cube_rotations()
+    return (cube @ cube.transpose(0, 2, 1),)
 
 
 def check_orthogonal(products):
@@ -286,7 +304,7 @@ def check_orthogonal(products):
                       "each matrix with M.transpose(0, 2, 1)")
     if P is None or P.shape != (24, 3, 3):
         return _wrong(f"expected the 24 products M Mᵀ, shape (24, 3, 3); got {_got(products)}")
-    bad = np.flatnonzero(~(np.abs(P - np.eye(3)) <= ROUNDING).all(axis=(1, 2)))    # NaN too
+    bad = np.flatnonzero(~(np.abs(P - answer_orthogonal()[0]) <= ROUNDING).all(axis=(1, 2)))  # NaN too
     if bad.size:
         cube = cube_rotations()
         if np.allclose(P, cube @ cube):
@@ -377,6 +395,11 @@ def check_quaternion(M, q, *, tol=1e-3):
                   f"ql.explain(cube[{n}]) prints every step of algorithm E.2.3 for item {n}")
 
 
+def answer_quaternion_18():
+    """Exercise 3.1's answer: ``(q18,)``, by `from_matrix`."""
+    return (from_matrix(cube_rotations()[18]),)
+
+
 def check_quaternion_18(q18):
     """Exercise 3.1: q of ``ql.cube_rotations()[18]`` by algorithm E.2.3, worked by hand.
 
@@ -388,6 +411,11 @@ def check_quaternion_18(q18):
     return check_quaternion(cube_rotations()[18], q18)
 
 
+def answer_all_quaternions():
+    """Exercise 3.4's answer: ``(q24,)``, by `from_matrix`."""
+    return (from_matrix(cube_rotations()),)
+
+
 def check_all_quaternions(q24):
     """Exercise 3.4 (homework step 3): q of each of the 24 by algorithm E.2.3, shape (24, 4).
 
@@ -397,6 +425,11 @@ def check_all_quaternions(q24):
     expected q = (q_s, q_i, q_j, q_k), shape (24, 4); got shape (24, 3)
     """
     return check_quaternion(cube_rotations(), q24)
+
+
+def answer_pivots():
+    """Exercise 3.2's answer: ``(pivots,)``, an int array of 24 (0 for q_s ... 3 for q_k)."""
+    return (choose_pivot(pivot_terms(cube_rotations())),)
 
 
 def check_pivots(pivots):
@@ -427,7 +460,7 @@ def check_pivots(pivots):
             return _wrong(f"pivot {n} is {_got(p)}: expected 0, 1, 2, 3 or "
                           f"{', '.join(map(repr, COMPONENTS))}")
     terms = pivot_terms(cube_rotations())
-    expected = choose_pivot(terms)
+    [expected] = answer_pivots()
     for n in range(24):
         if given[n] != expected[n]:
             c = COMPONENTS[given[n]]
@@ -441,9 +474,12 @@ def check_pivots(pivots):
     return _correct(f"{counts}: largest term, ties to the first")
 
 
-def _four_way():
-    terms = pivot_terms(cube_rotations())
-    return [int(n) for n in np.flatnonzero((terms == terms[:, :1]).all(axis=1))]
+def answer_four_way_ties():
+    """Exercise 3.3's answer: ``(four_way,)``, a dict {n: signs of q, four ints}."""
+    cube = cube_rotations()
+    terms = pivot_terms(cube)
+    ties = np.flatnonzero((terms == terms[:, :1]).all(axis=1))
+    return ({int(n): tuple(int(s) for s in np.sign(from_matrix(cube[n]))) for n in ties},)
 
 
 def check_four_way_ties(signs):
@@ -463,12 +499,12 @@ def check_four_way_ties(signs):
     if not isinstance(signs, dict):
         return _wrong(f"expected a dict {{n: (sign of q_s, q_i, q_j, q_k)}}, e.g. "
                       f"{{11: (1, -1, -1, -1)}}; got {_got(signs)}")
-    expected = _four_way()
+    [answer] = answer_four_way_ties()
+    expected = list(answer)
     problem = _index_set(list(signs), expected, lambda n: "does not tie four ways: its E-42 "
                          "terms are not all equal", "ties four ways")
     if problem:
         return _wrong(problem, "ql.pivot_terms(cube) gives the four terms of every matrix")
-    cube = cube_rotations()
     for n, given in signs.items():
         s = _floats(given)
         if s is None or s.shape != (4,) or not np.isin(s, (-1, 1)).all():
@@ -477,7 +513,7 @@ def check_four_way_ties(signs):
         if s[0] != 1:
             return _wrong(f"matrix {n}: the tie rule takes q_s as the pivot, and its root "
                           "positive, so the sign of q_s is +1")
-        right = np.sign(from_matrix(cube[int(n)]))
+        right = np.array(answer[int(n)])
         if (s != right).any():
             c = COMPONENTS[int(np.flatnonzero(s != right)[0])]
             return _wrong(f"matrix {n}: the sign of {c} is wrong; with q_s = +1/2 it is the sign "
@@ -486,6 +522,12 @@ def check_four_way_ties(signs):
     return _correct(f"{_kinds(expected)} tie four ways (every term 1); the tie rule takes "
                     "q_s = +1/2, and q_i, q_j, q_k = ±1/2 with the signs of m32 − m23, "
                     "m13 − m31, m21 − m12")
+
+
+def answer_failing():
+    """Exercise 3.5's answer: ``(fails,)``, a list of matrix numbers."""
+    terms = pivot_terms(cube_rotations())
+    return ([int(n) for n in np.flatnonzero(~(terms[:, 0] > 0))],)
 
 
 def check_failing(fails):
@@ -499,8 +541,7 @@ def check_failing(fails):
     verdict = _not_attempted(fails, "the list of matrix numbers n that fail")
     if verdict:
         return verdict
-    terms = pivot_terms(cube_rotations())
-    expected = [int(n) for n in np.flatnonzero(~(terms[:, 0] > 0))]
+    [expected] = answer_failing()
     problem = _index_set(fails, expected, lambda n: "does not fail: 4q_s² = 1 + m11 + m22 + m33 "
                          "is not 0 there, so q_s is not 0", "fails")
     if problem:
@@ -510,6 +551,14 @@ def check_failing(fails):
 
 
 # --- notebook 04 -------------------------------------------------------------------------
+
+def answer_sign_flips():
+    """Exercise 4.1's answer: ``(flips,)``, a list of matrix numbers (scipy's, compared)."""
+    from .precision import scipy_from_matrix             # scipy only when this runs
+    cube = cube_rotations()
+    return ([int(n) for n in
+             np.flatnonzero((from_matrix(cube) * scipy_from_matrix(cube)).sum(axis=-1) < 0)],)
+
 
 def check_sign_flips(flips):
     """Exercise 4.1: the n for which scipy's ``Rotation.from_matrix`` returns ``-q`` of quatlib's.
@@ -522,10 +571,7 @@ def check_sign_flips(flips):
     verdict = _not_attempted(flips, "the list of matrix numbers n where scipy gives -q")
     if verdict:
         return verdict
-    from .precision import scipy_from_matrix             # scipy only when this check runs
-    cube = cube_rotations()
-    expected = [int(n) for n in
-                np.flatnonzero((from_matrix(cube) * scipy_from_matrix(cube)).sum(axis=-1) < 0)]
+    [expected] = answer_sign_flips()
     problem = _index_set(flips, expected, lambda n: "is not flipped: scipy returns the same q "
                          "as quatlib there", "is flipped")
     if problem:
@@ -537,6 +583,12 @@ def check_sign_flips(flips):
 
 
 # --- notebook 06 -------------------------------------------------------------------------
+
+def answer_gimbal_locked():
+    """Exercise 6.1's answer: ``(locked,)``, a list of matrix numbers."""
+    m31 = cube_rotations()[:, 2, 0]
+    return ([int(n) for n in np.flatnonzero(np.abs(m31) == 1)],)
+
 
 def check_gimbal_locked(locked):
     """Exercise 6.1: which of the 24 cube rotations are gimbal-locked in ω-φ-κ (cos φ = 0).
@@ -550,7 +602,7 @@ def check_gimbal_locked(locked):
     if verdict:
         return verdict
     m31 = cube_rotations()[:, 2, 0]
-    expected = [int(n) for n in np.flatnonzero(np.abs(m31) == 1)]
+    [expected] = answer_gimbal_locked()
     problem = _index_set(locked, expected, lambda n: f"is not locked: its m31 = sin φ is "
                          f"{m31[n]}, so cos φ = 1 and ω, κ are both determined", "is locked")
     if problem:
@@ -570,6 +622,12 @@ LOCKED_MATRIX.flags.writeable = False
 LOCKED_TOL = 2e-5
 """How close ``from_opk`` of a triple must come to `LOCKED_MATRIX`, entry by entry: about
 0.001° in the angles, so that angles rounded to a few decimals count."""
+
+
+def answer_locked_angles():
+    """Exercise 6.2's answer: ``(triples,)``, two (ω, φ, κ) in degrees, κ = 0° and κ = 90°."""
+    return ([tuple(float(a) for a in np.degrees(to_opk(LOCKED_MATRIX, at_lock=kappa)))
+             for kappa in (0, np.pi / 2)],)
 
 
 def check_locked_angles(triples):
@@ -610,7 +668,7 @@ def check_locked_angles(triples):
     if abs(_wrap(np.radians(A[0, 2] - A[1, 2]))) <= np.radians(1e-3):
         return _wrong("both triples have the same κ (up to 360°): give two with different κ, "
                       "to see whether M fixes κ")
-    omega, _, kappa = np.degrees(to_opk(target, at_lock=0))
+    omega, _, kappa = answer_locked_angles()[0][0]
     return _correct(f"both give LOCKED_MATRIX: at φ = −90° it fixes only ω − κ = "
                     f"{omega - kappa:.6g}°, so every κ works, with ω = κ + "
                     f"{omega - kappa:.6g}°")
@@ -620,6 +678,12 @@ def check_locked_angles(triples):
 
 HUGHES = "ahrs DCM.to_quaternion hughes"
 """The conversion exercise 7.1 asks about: its name in `quatlib.peers.conversions`."""
+
+
+def answer_hughes_failures():
+    """Exercise 7.1's answer: ``(hughes_fails,)``, what ahrs itself does (`quatlib.peers`)."""
+    from .peers import conversions, failures            # ahrs only when this runs
+    return (failures(cube_rotations(), {HUGHES: conversions()[HUGHES]})[HUGHES],)
 
 
 def check_hughes_failures(hughes_fails):
@@ -637,10 +701,8 @@ def check_hughes_failures(hughes_fails):
                                            "method gets wrong")
     if verdict:
         return verdict
-    from .peers import conversions, failures            # ahrs only when this check runs
-    cube = cube_rotations()
-    expected = failures(cube, {HUGHES: conversions()[HUGHES]})[HUGHES]
-    terms = pivot_terms(cube)
+    [expected] = answer_hughes_failures()
+    terms = pivot_terms(cube_rotations())
 
     def why_not(n):
         if terms[n, 0] > 0:

@@ -26,12 +26,15 @@ from . import checks
 
 @dataclass(frozen=True)
 class Exercise:
-    """One exercise: ``check(*answers)`` judges the notebook variables named ``answers``."""
+    """One exercise: ``check(*answers)`` judges the notebook variables named ``answers``;
+    ``answer()`` is what its check counts as right, one value per variable (for an answer
+    key, built by the instructor), computed the way the check computes it."""
 
     id: str
     notebook: str
     answers: tuple
     check: Callable
+    answer: Callable
 
 
 NB01, NB02, NB03, NB04, NB06, NB07 = (
@@ -39,18 +42,30 @@ NB01, NB02, NB03, NB04, NB06, NB07 = (
     "04_precision.ipynb", "06_omega_phi_kappa.ipynb", "07_library_audit.ipynb")
 
 EXERCISES = (
-    Exercise("1.1", NB01, ("total",), checks.check_sum_of_terms),
-    Exercise("2.1", NB02, ("my_24",), checks.check_24),
-    Exercise("2.2", NB02, ("products",), checks.check_orthogonal),
-    Exercise("3.1", NB03, ("q18",), checks.check_quaternion_18),
-    Exercise("3.2", NB03, ("pivots",), checks.check_pivots),
-    Exercise("3.3", NB03, ("four_way",), checks.check_four_way_ties),
-    Exercise("3.4", NB03, ("q24",), checks.check_all_quaternions),
-    Exercise("3.5", NB03, ("fails",), checks.check_failing),
-    Exercise("4.1", NB04, ("flips",), checks.check_sign_flips),
-    Exercise("6.1", NB06, ("locked",), checks.check_gimbal_locked),
-    Exercise("6.2", NB06, ("triples",), checks.check_locked_angles),
-    Exercise("7.1", NB07, ("hughes_fails",), checks.check_hughes_failures),
+    Exercise("1.1", NB01, ("total",), checks.check_sum_of_terms,
+             checks.answer_sum_of_terms),
+    Exercise("2.1", NB02, ("my_24",), checks.check_24,
+             checks.answer_24),
+    Exercise("2.2", NB02, ("products",), checks.check_orthogonal,
+             checks.answer_orthogonal),
+    Exercise("3.1", NB03, ("q18",), checks.check_quaternion_18,
+             checks.answer_quaternion_18),
+    Exercise("3.2", NB03, ("pivots",), checks.check_pivots,
+             checks.answer_pivots),
+    Exercise("3.3", NB03, ("four_way",), checks.check_four_way_ties,
+             checks.answer_four_way_ties),
+    Exercise("3.4", NB03, ("q24",), checks.check_all_quaternions,
+             checks.answer_all_quaternions),
+    Exercise("3.5", NB03, ("fails",), checks.check_failing,
+             checks.answer_failing),
+    Exercise("4.1", NB04, ("flips",), checks.check_sign_flips,
+             checks.answer_sign_flips),
+    Exercise("6.1", NB06, ("locked",), checks.check_gimbal_locked,
+             checks.answer_gimbal_locked),
+    Exercise("6.2", NB06, ("triples",), checks.check_locked_angles,
+             checks.answer_locked_angles),
+    Exercise("7.1", NB07, ("hughes_fails",), checks.check_hughes_failures,
+             checks.answer_hughes_failures),
 )
 """Every exercise, in the order of the notebooks."""
 

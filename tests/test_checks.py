@@ -337,3 +337,12 @@ def test_any_answer_gets_a_one_line_verdict_never_an_exception(exercise, answer)
             assert not np.isnan(np.asarray(answer, dtype=float)).any()
         except (TypeError, ValueError):
             pass                                           # not an array of numbers
+
+
+@pytest.mark.parametrize("exercise", ql.exercises.EXERCISES, ids=lambda e: e.id)
+def test_every_exercise_answer_is_what_its_check_calls_correct(exercise):
+    """``Exercise.answer()`` (the answer key's source) gives one value per answer variable,
+    and the exercise's own check calls it correct."""
+    answer = exercise.answer()
+    assert isinstance(answer, tuple) and len(answer) == len(exercise.answers)
+    assert exercise.check(*answer).status == "correct"
