@@ -7,7 +7,8 @@ import pytest
 def pytest_collection_modifyitems(items):
     """Under pytest-xdist (``-n 2 --dist loadgroup``): the cells of one notebook run in one
     kernel, so each notebook is one group; the browser tests share one JupyterLab, and the
-    student-edition and grading tests share one grading run, so each of those is a group too.
+    student-edition and grading tests share one grading run, and the handouts tests one build
+    of the handouts, so each of those is a group too.
     Everything else is spread test by test."""
     for item in items:
         path = item.path
@@ -15,6 +16,8 @@ def pytest_collection_modifyitems(items):
             group = path.name
         elif path.name == "test_browser.py":
             group = "browser"
+        elif path.name == "test_handouts.py":
+            group = "handouts"
         elif path.name in ("test_grade.py", "test_student_edition.py"):
             group = "grading"
         else:

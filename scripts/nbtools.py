@@ -52,18 +52,50 @@ def read_notebook(path):
     return nb
 
 
+def refuse_overlap(outdir, what, default):
+    """UsageError if ``outdir`` is, contains or lies inside a folder of the instructor's
+    (notebooks/, quatlib/), or exists and is not a folder. ``what`` is what would be written
+    there ("the student edition"), ``default`` the folder to suggest instead."""
+    out = Path(outdir).resolve()
+    for folder in (NOTEBOOKS, ROOT / "quatlib"):
+        mine = folder.resolve()
+        if out == mine or mine in out.parents or out in mine.parents:
+            raise UsageError(f"refusing to write {what} to {outdir}: it is, contains "
+                             f"or lies inside {folder}, which holds the instructor's files; "
+                             f"choose another folder (the default is {default})")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{outdir} exists and is not a folder")
+
+
 def write_atomic(path, text):
-    """Write ``text`` (UTF-8) to ``path`` through a temporary file and a rename."""
+    """Write ``text`` (str, as UTF-8, or bytes) to ``path`` through a temporary file and a
+    rename."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+        if isinstance(text, bytes):
+            f = os.fdopen(fd, "wb")
+        else:
+            f = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
+        with f:
             f.write(text)
+        os.chmod(tmp, _mode(path))
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _mode(path):
+    """The permissions of a file written to ``path``: those it had, or the umask's for a new
+    file (a temporary file is created 0600, for its owner only)."""
+    try:
+        return os.stat(path).st_mode & 0o777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def write_notebook(path, nb):

@@ -18,7 +18,8 @@ import shutil
 from pathlib import Path
 
 from nbtools import (
-    NOTEBOOKS, ROOT, Parser, UsageError, read_notebook, run, write_atomic, write_notebook,
+    NOTEBOOKS, ROOT, Parser, read_notebook, refuse_overlap, run, write_atomic,
+    write_notebook,
 )
 from quatlib.exercises import exercises_of
 
@@ -92,15 +93,7 @@ def student_edition(nb):
 
 def _refuse_overlap(outdir):
     """UsageError if ``outdir`` is, contains or lies inside a folder of the instructor's."""
-    out = outdir.resolve()
-    for folder in (NOTEBOOKS, ROOT / "quatlib"):
-        mine = folder.resolve()
-        if out == mine or mine in out.parents or out in mine.parents:
-            raise UsageError(f"refusing to write the student edition to {outdir}: it is, contains "
-                             f"or lies inside {folder}, which holds the instructor's files; "
-                             "choose another folder (the default is student/)")
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"{outdir} exists and is not a folder")
+    refuse_overlap(outdir, "the student edition", "student/")
 
 
 def build(outdir):
