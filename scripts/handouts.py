@@ -176,12 +176,14 @@ tr { break-inside: avoid; }
 .nowrap { white-space: nowrap; }
 .math-display { overflow-x: auto; }
 a.anchor-link { display: none; }
+table.cube { font-size: 0.74em; }
+td.matrix { font-family: "DejaVu Sans Mono", monospace; white-space: nowrap; line-height: 1.15; }
 h3 small { font-weight: normal; color: #444; }
 """
 
 CARD_CSS = """
 @page { margin: 8mm 9mm; }
-html { font-size: 8.2pt; line-height: 1.25; }
+html { font-size: 9pt; line-height: 1.25; }
 body { max-width: none; }
 h1 { font-size: 1.45em; }
 h2 { font-size: 1.08em; margin: 0.5em 0 0.2em; }
@@ -408,8 +410,10 @@ def cube_facts():
     return facts
 
 
-def matrix_text(M):
-    return " / ".join(" ".join(f"{int(x):d}" for x in row) for row in M)
+def matrix_html(M):
+    """M's rows, one a line, entries right-aligned: ``&nbsp;0 -1&nbsp;0``."""
+    return "<br>".join("&nbsp;".join(f"{int(x):d}".rjust(2).replace(" ", "&nbsp;") for x in row)
+                       for row in M)
 
 
 def names_of(ns, facts):
@@ -456,12 +460,12 @@ def answer_html(e, answer, facts):
 def answer_key_page(students, facts):
     rows = []
     for f in facts:
-        tied = ", ".join(f["tied"]) if len(f["tied"]) > 1 else "—"
+        tied = {1: "—", 4: "all four"}.get(len(f["tied"]), ", ".join(f["tied"]))
         opk = ("locked" if f["opk"] is None else
                "(" + ", ".join(degrees(a) for a in f["opk"]) + ")")
         rows.append(
-            f"<tr><td>{f['n']}</td><td>{esc(f['name'])}</td>"
-            f"<td class=\"nowrap\">{esc(matrix_text(f['M']))}</td>"
+            f"<tr><td>{f['n']}</td><td class=\"nowrap\">{esc(f['name'])}</td>"
+            f"<td class=\"matrix\">{matrix_html(f['M'])}</td>"
             f"<td class=\"nowrap\">{esc(', '.join(number(t) for t in f['terms']))}</td>"
             f"<td>{esc(f['pivot'])}</td><td>{esc(tied)}</td>"
             f"<td class=\"nowrap\">{esc(quaternion(f['q']))}</td>"
@@ -473,11 +477,11 @@ def answer_key_page(students, facts):
         '<p class="sub">For the instructor. Every number here is computed by quatlib when the '
         "handouts are built.</p>",
         "<h2>The 24 matrices</h2>",
-        "<p>M by rows; the E-42 terms 4q_s², 4q_i², 4q_j², 4q_k²; the pivot algorithm E.2.3 "
+        "<p>M (its rows); the E-42 terms 4q_s², 4q_i², 4q_j², 4q_k²; the pivot algorithm E.2.3 "
         "takes (largest term, ties to the first) and the components tied for the largest; q "
         "with its pivot positive; whether dividing always by q_s fails (4q_s² = 0); and "
         "(ω, φ, κ) of the photogrammetric M = M_κ M_φ M_ω, or “locked” where cos φ = 0.</p>",
-        "<table><thead><tr><th>n</th><th>name</th><th>M (rows)</th><th>E-42 terms</th>"
+        "<table class=\"cube\"><thead><tr><th>n</th><th>name</th><th>M</th><th>E-42 terms</th>"
         "<th>pivot</th><th>tied</th><th>q = (q_s, q_i, q_j, q_k)</th><th>always q_s</th>"
         "<th>(ω, φ, κ)</th></tr></thead><tbody>" + "".join(rows) + "</tbody></table>",
         f"<p><strong>Always dividing by q_s fails on {len(fails)}:</strong> "
@@ -501,15 +505,15 @@ def answer_key_page(students, facts):
 
 
 def reference_card_page(facts):
-    rows = "".join(f"<tr><td>{f['n']}</td><td>{esc(f['name'])}</td>"
+    rows = "".join(f"<tr><td>{f['n']}</td><td class=\"nowrap\">{esc(f['name'])}</td>"
                    f"<td class=\"nowrap\">{esc(quaternion(f['q']))}</td></tr>" for f in facts)
     body = f"""
 <h1>HW1 reference card: unit quaternions from rotation matrices</h1>
 <p class="sub">Algorithm E.2.3 (Horn, 1987), after the Manual of Photogrammetry, Appendix E.
 Hand this card out after HW1 is due: it states the method and the 24 quaternions.</p>
-<div class="columns">
 <section><h2>E-39: the rotation matrix of a unit quaternion</h2>
 <div class="math-display">$${e39_tex()}$$</div></section>
+<div class="columns">
 <section><h2>E-42: the four diagonal terms</h2>
 <div class="math-display">$${e42_tex()}$$</div></section>
 <section><h2>E-43: the six relations</h2>
