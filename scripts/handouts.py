@@ -1,6 +1,6 @@
 """Build the handouts of HW1: pages to post and PDFs to print, all of which work offline.
 
-    python scripts/handouts.py [OUT]        (default: handouts/, next to notebooks/)
+    python scripts/handouts.py [OUT] [--due TEXT]     (default: handouts/, next to notebooks/)
 
 OUT gets
 
@@ -8,7 +8,8 @@ OUT gets
   speaker notes), one standalone page each;
 - html/student/NN_name.html: every notebook of the student edition (scripts/student_edition.py),
   as handed out: no solutions, no outputs, no speaker notes;
-- homework.pdf: the assignment as a student gets it (the four questions, the notation,
+- homework.pdf: the assignment as a student gets it (its due date, --due, or a line for it;
+  the four questions, the notation,
   Example ① worked, the exercises of each notebook, how to open the pack and hand it in);
   it states no answer;
 - answer-key.pdf: the 24 matrices with their q, pivot and ties, which fail with "always q_s",
@@ -312,14 +313,15 @@ def exercise_cells(nb, e):
     raise ValueError(f"exercise {e.id}: no answer cell ({e.answers[0]} = None) after its heading")
 
 
-def homework_page(students, readme):
+def homework_page(students, readme, due=None):
     """The assignment, as a student gets it: no answer."""
     M = [[0, 1, 0], [0, 0, 1], [1, 0, 0]]
     example = ql.explain(M)
     parts = [
         "<h1>HW1: Looking for quaternion singularities</h1>",
-        '<p class="sub">Photogrammetry, Appendix E.2.3: unit quaternions from rotation '
-        "matrices (Horn, 1987)</p>",
+        '<p class="sub">Unit quaternions from rotation matrices, algorithm E.2.3 (Horn, 1987), '
+        "after the Manual of Photogrammetry, Appendix E</p>",
+        f'<p class="due"><strong>Due:</strong> {esc(due) if due else "_" * 30}</p>',
         "<h2>The homework</h2>",
         "<p>The 24 rotation matrices $M$ that send the axes $X, Y, Z$ onto $\\pm$ axes "
         "(the rotations of a cube):</p>",
@@ -699,8 +701,9 @@ def page_count(path):
 
 # --- the build -------------------------------------------------------------------------
 
-def build(out):
-    """Write the handouts to ``out``; returns the files written, relative to ``out``."""
+def build(out, due=None):
+    """Write the handouts to ``out``; returns the files written, relative to ``out``.
+    ``due`` is the homework's due date as it should read, or None for a line to fill in."""
     out = Path(out)
     refuse_overlap(out, "the handouts", "handouts/")
     instructor = {path.name: read_notebook(path) for path in sorted(NOTEBOOKS.glob("*.ipynb"))}
@@ -718,7 +721,7 @@ def build(out):
             for name, nb in notebooks.items():
                 title = f"{notebook_title(nb, name)} ({edition} edition)"
                 pages[f"html/{edition}/{Path(name).stem}.html"] = notebook_page(exporter, nb, title)
-        printed = {"homework": homework_page(students, readme),
+        printed = {"homework": homework_page(students, readme, due),
                    "answer-key": answer_key_page(students, facts),
                    "reference-card": reference_card_page(facts)}
         for folder in ("html/instructor", "html/student"):
@@ -751,8 +754,14 @@ def main(argv=None):
                     epilog="Notebooks are read from notebooks/ and never written.")
     parser.add_argument("out", nargs="?", type=Path, default=ROOT / "handouts",
                         help="folder to write the handouts to (default: %(default)s)")
-    out = parser.parse_args(argv).out
-    for name in build(out):
+    parser.add_argument("--due", metavar="TEXT",
+                        help='the due date as the homework should state it ("Friday 14 March, '
+                             '5 pm"); without it, a line to write it on')
+    args = parser.parse_args(argv)
+    out = args.out
+    if args.due is not None and (not args.due.strip() or "\n" in args.due):
+        raise UsageError(f"--due: expected a date on one line; got {args.due!r}")
+    for name in build(out, args.due):
         print(out / name)
 
 

@@ -30,6 +30,8 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 NO_ALT = "No description has been provided for this image"
 """What nbconvert writes where a figure has no alt text of its own."""
 
+DUE = "Friday 14 March, 5 pm"
+
 browser = pytest.mark.browser
 
 
@@ -51,7 +53,8 @@ def built(tmp_path_factory):
     need_chromium()
     out = tmp_path_factory.mktemp("handouts") / "handouts"
     before = snapshot()
-    result = subprocess.run([sys.executable, "scripts/handouts.py", str(out)], cwd=ROOT,
+    result = subprocess.run([sys.executable, "scripts/handouts.py", str(out), "--due", DUE],
+                            cwd=ROOT,
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     return out, before, result
@@ -239,6 +242,7 @@ def test_the_homework_asks_and_does_not_answer(pdfs, built):
     for suffix in handouts.SIZES:
         _, _, text = pdfs["homework" + suffix]
         assert squeeze("So Example ① has q = (1/2, −1/2, −1/2, −1/2).") in text
+        assert squeeze(f"Due: {DUE}") in text
         for question in ("Find the 24", "by inspection", "by algorithm E.2.3",
                          "Do any of the 24 cases fail?", "scalar first", "Handing in"):
             assert squeeze(question) in text, question
@@ -349,6 +353,16 @@ def test_a_notebook_page_has_alt_text_notes_and_a_note_for_the_widget(caplog):
     assert not soup.find_all("script", src=True)
 
 
+def test_nbconvert_warns_of_a_figure_without_alt_text(caplog):
+    """The other side of the test above: the warning is seen where it is due."""
+    nb = small_notebook()
+    del nb.cells[2].outputs[0].metadata["image/png"]
+    with caplog.at_level("WARNING"):
+        text = handouts.notebook_page(handouts._exporter(), nb, "small")
+    assert "Alternative text is missing on 1 image(s)" in caplog.text
+    assert f'alt="{NO_ALT}"' in text
+
+
 def test_the_student_pages_drop_speaker_notes():
     nb = handouts.for_students(small_notebook())
     assert not any("notes" in c.metadata.get("tags", []) for c in nb.cells)
@@ -400,9 +414,10 @@ def test_help_and_bad_arguments(capsys):
     with pytest.raises(SystemExit) as exit:
         nbtools.run(handouts.main, ["--help"])
     assert exit.value.code == 0 and "reference-card.pdf" in capsys.readouterr().out
-    with pytest.raises(SystemExit) as exit:
-        nbtools.run(handouts.main, ["a", "b"])
-    assert exit.value.code == 2 and capsys.readouterr().err.count("\n") == 1
+    for bad in (["a", "b"], ["out", "--due", ""], ["out", "--due", "one\ntwo"]):
+        with pytest.raises(SystemExit) as exit:
+            nbtools.run(handouts.main, bad)
+        assert exit.value.code == 2 and capsys.readouterr().err.count("\n") == 1, bad
 
 
 class FailingBrowser:
