@@ -19,9 +19,10 @@ OUT gets
 - each PDF in A4 (NAME.pdf) and US Letter (NAME-letter.pdf), and the page it is printed
   from, html/NAME.html.
 
-The math is typeset at build time, by the MathJax 2.7 that jupyter-server-mathjax ships,
-in the system chromium (Playwright), to SVG; the pages keep the result and no script, so they
-load nothing: no MathJax, require.js or widget manager from a CDN, no fonts. Figures are
+The math is typeset at build time, by the MathJax 2.7 that jupyter-server-mathjax ships
+(HTML-CSS output, its STIX-Web fonts), in the system chromium (Playwright); the pages keep the
+result, with the fonts it uses embedded, and no script, so they load nothing: no MathJax,
+require.js or widget manager from a CDN, no file beside them. Figures are
 embedded, each with its alt text (the output metadata that ql.show stores); a widget (the
 live demo's controls) cannot run in a static page and shows a note instead. Every request
 the browser makes while building is checked: anything but a local file fails the build.
@@ -37,7 +38,6 @@ import html
 import os
 import re
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 
@@ -197,11 +197,12 @@ ul { margin: 0.2em 0; padding-left: 1.2em; }
 """
 
 
-def page(title, body, css=PRINT_CSS):
+def page(title, body, extra_css=""):
+    """A printed handout's page: PRINT_CSS, then ``extra_css``; its math still TeX."""
     return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
             f'<meta name="viewport" content="width=device-width, initial-scale=1">\n'
-            f'<title>{html.escape(title)}</title>\n<style>{PRINT_CSS}{css if css != PRINT_CSS else ""}'
-            f'</style>\n</head>\n<body>\n<main>\n{body}\n</main>\n</body>\n</html>\n')
+            f'<title>{html.escape(title)}</title>\n<style>{PRINT_CSS}{extra_css}</style>\n'
+            f'</head>\n<body>\n<main>\n{body}\n</main>\n</body>\n</html>\n')
 
 
 def markdown(text):
@@ -539,7 +540,7 @@ looking down the axis.</li></ul></section>
 <tbody>{rows}</tbody></table></section>
 </div>
 """
-    return page("HW1 reference card", body, css=CARD_CSS)
+    return page("HW1 reference card", body, CARD_CSS)
 
 
 # --- the browser: typesetting and printing ----------------------------------------------
@@ -669,7 +670,9 @@ class Browser:
             route.abort()
 
     def typeset(self, text, name):
-        """``text`` (a page whose math is TeX) with its math typeset to SVG, and no script."""
+        """``text`` (a page whose math is TeX) with its math typeset, its fonts embedded, and
+        no script. A TeX error, a request for anything but a local file, a failed request or
+        a console error is a UsageError naming the page."""
         head = MATHJAX_CONFIG + (f'<script src="{self.mathjax}?config='
                                  'TeX-AMS-MML_HTMLorMML-full"></script>\n')
         if "</head>" not in text:
@@ -683,8 +686,8 @@ class Browser:
         errors = self.page.evaluate("window.__texErrors")
         result = self.page.evaluate(FINISH)
         problems = list(self.problems) + [f"TeX error: {e}" for e in errors]
-        if problems:
-            raise RuntimeError(f"{name}: " + "; ".join(problems))
+        if problems:                     # a notebook's output or TeX is at fault: one line
+            raise UsageError(f"{name}: " + "; ".join(problems))
         return embed_fonts(result, self.mathjax_folder)
 
     def pdf(self, path, paper):
@@ -709,32 +712,33 @@ def build(out, due=None):
     instructor = {path.name: read_notebook(path) for path in sorted(NOTEBOOKS.glob("*.ipynb"))}
     with tempfile.TemporaryDirectory(prefix="handouts-") as tmp:
         tmp = Path(tmp)
-        student_edition.build(tmp / "student")
-        students = {name: read_notebook(tmp / "student" / "notebooks" / name)
-                    for name in sorted(os.listdir(tmp / "student" / "notebooks"))}
-        students = {name: for_students(nb) for name, nb in students.items()}
-        readme = (tmp / "student" / "README.md").read_text(encoding="utf-8")
-        facts = cube_facts()
         exporter = _exporter()
-        pages = {}
-        for edition, notebooks in (("instructor", instructor), ("student", students)):
-            for name, nb in notebooks.items():
-                title = f"{notebook_title(nb, name)} ({edition} edition)"
-                pages[f"html/{edition}/{Path(name).stem}.html"] = notebook_page(exporter, nb, title)
-        printed = {"homework": homework_page(students, readme, due),
-                   "answer-key": answer_key_page(students, facts),
-                   "reference-card": reference_card_page(facts)}
-        for folder in ("html/instructor", "html/student"):
-            (out / folder).mkdir(parents=True, exist_ok=True)
         written = []
         (tmp / "pages").mkdir()
-        with Browser(tmp / "pages") as browser:
-            for target, text in pages.items():
+
+        def notebook_pages(edition, notebooks):
+            (out / "html" / edition).mkdir(parents=True, exist_ok=True)
+            for name, nb in notebooks.items():
+                target = f"html/{edition}/{Path(name).stem}.html"
+                title = f"{notebook_title(nb, name)} ({edition} edition)"
+                text = notebook_page(exporter, nb, title)
                 write_atomic(out / target, browser.typeset(text, target))
                 written.append(target)
-            for name, text in printed.items():
+
+        with Browser(tmp / "pages") as browser:
+            notebook_pages("instructor", instructor)
+            student_edition.build(tmp / "student")
+            students = {name: for_students(read_notebook(tmp / "student" / "notebooks" / name))
+                        for name in sorted(os.listdir(tmp / "student" / "notebooks"))}
+            notebook_pages("student", students)
+            readme = (tmp / "student" / "README.md").read_text(encoding="utf-8")
+            facts = cube_facts()
+            printed = {"homework": lambda: homework_page(students, readme, due),
+                       "answer-key": lambda: answer_key_page(students, facts),
+                       "reference-card": lambda: reference_card_page(facts)}
+            for name, make in printed.items():
                 target = f"html/{name}.html"
-                write_atomic(out / target, browser.typeset(text, target))
+                write_atomic(out / target, browser.typeset(make(), target))
                 written.append(target)
                 for suffix, paper in SIZES.items():
                     pdf = f"{name}{suffix}.pdf"
@@ -742,8 +746,8 @@ def build(out, due=None):
                     browser.pdf(staged, paper)
                     pages_printed = page_count(staged)
                     if name in ONE_PAGE and pages_printed != 1:
-                        raise RuntimeError(f"{pdf} runs to {pages_printed} pages in {paper}; "
-                                           "it must fit on one")
+                        raise UsageError(f"{pdf} runs to {pages_printed} pages in {paper}; "
+                                         "it must fit on one")
                     write_atomic(out / pdf, staged.read_bytes())
                     written.append(pdf)
     return written

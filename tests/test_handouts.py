@@ -385,6 +385,16 @@ def test_a_small_notebook_typesets_offline(chromium, chromium_page, tmp_path):
                                 "alt": "A single dot, standing for a figure."}]
 
 
+@browser
+@pytest.mark.parametrize("body, problem", [
+    (r"<p>$\frac{1}{$</p>", "TeX error"),
+    ('<p>$x$</p><img alt="a dot." src="https://cdn.example/dot.png">', "network request blocked"),
+])
+def test_a_page_that_needs_the_network_or_has_bad_tex_stops_the_build(chromium, body, problem):
+    with pytest.raises(nbtools.UsageError, match=problem):
+        chromium.typeset(handouts.page("bad", body), "bad.html")
+
+
 # --- bad input and atomic writing (no browser) --------------------------------------------
 
 @pytest.mark.parametrize("out", ["notebooks", "notebooks/sub", "quatlib", "."])
