@@ -358,6 +358,8 @@ def homework_page(students, readme, due=None):
         f'<div class="math-display">{example._repr_latex_()}</div>',
         f"<p>So Example ① has q = {esc(quaternion(example.q))}.</p>",
         "<h2>The exercises</h2>",
+        "<p>As each notebook states them; “above” is in the notebook, which shows what the "
+        "exercise refers to. Work them there, in order.</p>",
     ]
     for name, nb in students.items():
         title = notebook_title(nb, name)
@@ -374,7 +376,11 @@ def homework_page(students, readme, due=None):
                     parts.append(f"<pre><code>{esc(source)}</code></pre>")
             parts.append(f'<p class="answer-in">Check it: <code>ql.check("{e.id}", '
                          f'{esc(", ".join(e.answers))})</code></p></div>')
-    parts += ["<h2>Open the pack, and hand it in</h2>", student_readme(readme)]
+    parts += ["<h2>Open the pack, and hand it in</h2>",
+              "<p>The pack is the folder you were given: <code>notebooks/</code>, "
+              "<code>quatlib/</code> (the small library the notebooks use), "
+              "<code>environment.txt</code> and a README, which says what follows.</p>",
+              student_readme(readme)]
     return page("HW1: Looking for quaternion singularities", "\n".join(parts))
 
 
