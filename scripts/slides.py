@@ -7,6 +7,9 @@ cell's source or outputs), and the test suite checks that it was run:
 
 The rule, in order:
 
+- a markdown cell tagged ``notes`` is a speaker-notes cell (``notes``): RISE shows it only in
+  its speaker view, the student edition drops it, the instructor handout shows it as notes;
+  for the rest of the rule it is not there (the cell after it follows the cell before it);
 - a markdown cell starting with ``# `` or ``## `` (a title or a section) starts a slide;
 - a markdown cell starting with ``### `` (an exercise, a step), or any other markdown
   cell that follows a shown code cell (the next idea), starts a subslide;
@@ -20,6 +23,9 @@ and each is written atomically.
 
 
 from nbtools import Parser, read_notebook, run, write_notebook
+
+NOTES = "notes"
+"""The tag of a speaker-notes cell (what to say, what to click, what the class should notice)."""
 
 RISE = {"scroll": True}
 """The notebook-level RISE settings this sets (they override JupyterLab's RISE settings)."""
@@ -41,8 +47,12 @@ def slide_type(cell, previous=None):
     'skip'
     >>> slide_type(new_code_cell("ql.from_matrix(M1)"))
     '-'
+    >>> slide_type(new_markdown_cell("Say: ...", metadata={"tags": ["notes"]}))
+    'notes'
     """
     source = cell.source.lstrip()
+    if is_notes(cell):
+        return "notes"
     if cell.cell_type == "markdown":
         if source.startswith(("# ", "## ")):
             return "slide"
@@ -50,6 +60,22 @@ def slide_type(cell, previous=None):
         if source.startswith("### ") or shown_code:
             return "subslide"
     return "skip" if _imports(cell) else "-"
+
+
+def is_notes(cell):
+    """Whether ``cell`` is a speaker-notes cell: a markdown cell tagged ``notes``."""
+    return cell.cell_type == "markdown" and NOTES in cell.metadata.get("tags", [])
+
+
+def slide_types(cells):
+    """The slide type of each of ``cells``, in order: each cell follows the last cell before it
+    that is not a notes cell."""
+    types, previous = [], None
+    for cell in cells:
+        types.append(slide_type(cell, previous))
+        if not is_notes(cell):
+            previous = cell
+    return types
 
 
 def _imports(cell):
@@ -61,8 +87,8 @@ def _imports(cell):
 
 def apply(nb):
     """Set the slide type of every cell of ``nb`` and the `RISE` settings, in place."""
-    for previous, cell in zip([None, *nb.cells], nb.cells):
-        cell.metadata.setdefault("slideshow", {})["slide_type"] = slide_type(cell, previous)
+    for cell, kind in zip(nb.cells, slide_types(nb.cells)):
+        cell.metadata.setdefault("slideshow", {})["slide_type"] = kind
     nb.metadata.setdefault("rise", {}).update(RISE)
     return nb
 

@@ -3,7 +3,8 @@
     python scripts/student_edition.py [OUTDIR]        (default: student/, next to notebooks/)
 
 OUTDIR gets every notebook of notebooks/ that has an exercise (`quatlib.exercises`), without
-its cells tagged "solution" and with every output, execution count and stored widget state
+its cells tagged "solution" and its speaker notes (markdown cells tagged "notes", which are
+the instructor's, whether or not they are in a solution), and with every output, execution count and stored widget state
 cleared; a short student README (how to install and open, how the self-checks work); and
 what the notebooks need to run: quatlib, pyproject.toml and environment.txt. Notebooks with
 no exercise (the lecture demo) are left out: they are the instructor's to show.
@@ -23,6 +24,7 @@ from nbtools import (
 from quatlib.exercises import exercises_of
 
 SOLUTION = "solution"
+NOTES = "notes"     # speaker notes (scripts/slides.py gives them RISE's slide type "notes")
 PACKAGE = ("quatlib", "pyproject.toml", "environment.txt")
 """What the student edition copies besides the notebooks, so that they run."""
 
@@ -78,10 +80,14 @@ def is_solution(cell):
     return SOLUTION in cell.metadata.get("tags", [])
 
 
+def is_notes(cell):
+    return cell.cell_type == "markdown" and NOTES in cell.metadata.get("tags", [])
+
+
 def student_edition(nb):
     """The student edition of notebook ``nb`` (an nbformat v4 notebook), as a new notebook."""
     nb = copy.deepcopy(nb)
-    nb.cells = [cell for cell in nb.cells if not is_solution(cell)]
+    nb.cells = [cell for cell in nb.cells if not (is_solution(cell) or is_notes(cell))]
     for cell in nb.cells:
         if cell.cell_type == "code":
             cell.outputs = []

@@ -16,8 +16,7 @@ def test_notebook_slides_follow_the_rule(path):
     """If this fails: .venv/bin/python scripts/slides.py notebooks/*.ipynb"""
     nb = nbformat.read(path, as_version=4)
     stored = [cell.metadata.get("slideshow") for cell in nb.cells]
-    assert stored == [{"slide_type": slides.slide_type(cell, previous)}
-                      for previous, cell in zip([None, *nb.cells], nb.cells)]
+    assert stored == [{"slide_type": kind} for kind in slides.slide_types(nb.cells)]
     assert nb.metadata.get("rise") == slides.RISE
     assert stored[0] == {"slide_type": "slide"}          # a deck opens with its title
 
@@ -64,3 +63,14 @@ def test_command_line(tmp_path, capsys):
         assert exit.value.code == 2 and err.count("\n") == 1 and err.startswith("error: "), err
     assert good.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ipynb", "good.ipynb"]
+
+
+def test_notes_cells_are_notes_and_invisible_to_the_rule():
+    """A markdown cell tagged notes is a notes cell, even with a heading; the cell after it is
+    typed as if it followed the cell before the notes."""
+    notes = {"tags": ["notes"]}
+    cells = [new_markdown_cell("# Title"), new_code_cell("ql.cube_names()"),
+             new_markdown_cell("Say: the names come from the axis and angle.", metadata=notes),
+             new_markdown_cell("Now this:"), new_markdown_cell("## Not a slide", metadata=notes),
+             new_code_cell("x = 1", metadata=notes)]
+    assert slides.slide_types(cells) == ["slide", "-", "notes", "subslide", "notes", "-"]

@@ -156,16 +156,35 @@ def tags(cell):
 
 @pytest.mark.parametrize("path", HANDED_OUT, ids=[p.name for p in HANDED_OUT])
 def test_solutions_removed_everything_else_kept(student, path):
-    """Same cells in the same order, ids and metadata, minus the solutions; no outputs."""
+    """Same cells in the same order, ids and metadata, minus the solutions and the speaker
+    notes; no outputs."""
     instructor = nbtools.read_notebook(path)
     nb = nbtools.read_notebook(student / "notebooks" / path.name)
-    kept = [c for c in instructor.cells if "solution" not in tags(c)]
+    kept = [c for c in instructor.cells if "solution" not in tags(c)
+            and not (c.cell_type == "markdown" and "notes" in tags(c))]
     assert [(c.id, c.cell_type, c.source, c.metadata) for c in nb.cells] == \
         [(c.id, c.cell_type, c.source, c.metadata) for c in kept]
     assert nb.metadata == {k: v for k, v in instructor.metadata.items() if k != "widgets"}
     for cell in nb.cells:
         if cell.cell_type == "code":
             assert cell.outputs == [] and cell.execution_count is None
+
+
+def test_speaker_notes_are_dropped():
+    """A notes cell is dropped, in a solution or not; a code cell tagged notes is no notes
+    cell and stays; every other cell stays, in order."""
+    from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+    nb = new_notebook(cells=[
+        new_markdown_cell("# Title"),
+        new_markdown_cell("Say: start with the picture.", metadata={"tags": ["notes"]}),
+        new_code_cell("answer = None"),
+        new_markdown_cell("Say: the answer is 7.", metadata={"tags": ["notes", "solution"]}),
+        new_code_cell("x = 1", metadata={"tags": ["notes"]}),
+        new_markdown_cell("The end.")])
+    edition = student_edition.student_edition(nb)
+    assert [c.source for c in edition.cells] == ["# Title", "answer = None", "x = 1", "The end."]
+    assert len(nb.cells) == 6                      # the instructor's notebook is left alone
 
 
 def test_the_folder_stands_on_its_own(student):
