@@ -13,6 +13,8 @@ The rule, in order:
 - a markdown cell starting with ``# `` or ``## `` (a title or a section) starts a slide;
 - a markdown cell starting with ``### `` (an exercise, a step), or any other markdown
   cell that follows a shown code cell (the next idea), starts a subslide;
+- a code cell that draws a figure (it calls ``ql.show``) and follows a shown code cell starts
+  a subslide, so that a figure never shares a slide with another cell's output;
 - a code cell of imports only (every notebook's second cell) is skipped, not shown;
 - every other cell continues the slide it is on (``-``).
 
@@ -27,7 +29,7 @@ from nbtools import Parser, read_notebook, run, write_notebook
 NOTES = "notes"
 """The tag of a speaker-notes cell (what to say, what to click, what the class should notice)."""
 
-RISE = {"scroll": True}
+RISE = {"scroll": True, "theme": "white"}
 """The notebook-level RISE settings this sets (they override JupyterLab's RISE settings)."""
 
 
@@ -47,6 +49,8 @@ def slide_type(cell, previous=None):
     'skip'
     >>> slide_type(new_code_cell("ql.from_matrix(M1)"))
     '-'
+    >>> slide_type(new_code_cell('ql.show(fig, "The 24.")'), previous=new_code_cell("print(t)"))
+    'subslide'
     >>> slide_type(new_markdown_cell("Say: ...", metadata={"tags": ["notes"]}))
     'notes'
     """
@@ -56,9 +60,11 @@ def slide_type(cell, previous=None):
     if cell.cell_type == "markdown":
         if source.startswith(("# ", "## ")):
             return "slide"
-        shown_code = previous is not None and previous.cell_type == "code" and not _imports(previous)
+        shown_code = _shown_code(previous)
         if source.startswith("### ") or shown_code:
             return "subslide"
+    elif _draws(cell) and _shown_code(previous):
+        return "subslide"
     return "skip" if _imports(cell) else "-"
 
 
@@ -76,6 +82,16 @@ def slide_types(cells):
         if not is_notes(cell):
             previous = cell
     return types
+
+
+def _shown_code(cell):
+    """Whether ``cell`` is a code cell that the slides show (not the skipped imports)."""
+    return cell is not None and cell.cell_type == "code" and not _imports(cell)
+
+
+def _draws(cell):
+    """Whether code cell ``cell`` draws a figure: it ends in ``ql.show(fig, alt)``."""
+    return "ql.show(" in cell.source
 
 
 def _imports(cell):

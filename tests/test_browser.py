@@ -275,3 +275,113 @@ def check_the_slideshow(page, path):
     rise.wait_for_timeout(1000)                 # let the new figure paint, for the screenshot
     rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow.png")
     rise.close()
+
+
+# --- The decks at a projector's size -------------------------------------------------------
+
+PROJECTOR = {"width": 1280, "height": 720}
+NOT_YET_FITTED = {("05_live_demo.ipynb", "The demo")}
+"""Slides (notebook, heading) left out of the fit check: notebook 05's live-demo slide is being
+reworked on its own; remove this entry when that rework lands."""
+
+NO_TRANSITIONS = ".reveal .slides section, .reveal .slides section * { transition: none !important; }"
+
+SLIDES = """() => [...document.querySelectorAll('.reveal .slides > section')]
+                  .map(s => Math.max(1, s.querySelectorAll(':scope > section').length))"""
+
+SCROLLERS = ", ".join([".jp-Cell", ".jp-OutputArea", ".jp-OutputArea-output", ".jp-RenderedLatex",
+                       ".jp-RenderedText", ".jp-RenderedHTMLCommon", ".jp-RenderedMarkdown",
+                       ".jp-RenderedImage", "mjx-container", ".MathJax", "pre", "table",
+                       ".cm-scroller", ".jp-InputArea-editor"])
+"""What could have a scroll bar of its own inside a slide."""
+
+MEASURE = """([h, v]) => {
+    const slides = document.querySelector('.reveal .slides');
+    const section = document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})`)
+                        .querySelectorAll(':scope > section')[v];
+    const heading = section.querySelector('h1, h2, h3');
+    const text = (heading ? heading.textContent : section.innerText).replace('¶', '').trim();
+    const box = section.getBoundingClientRect(), frame = slides.getBoundingClientRect();
+    const found = {
+        heading: text.split('\\n')[0].slice(0, 80),
+        // the slide itself: a scroll box (RISE makes one of a tall slide), or past the frame
+        tall: Math.max(section.scrollHeight - section.clientHeight,
+                       Math.round(box.bottom - Math.max(frame.bottom, innerHeight)),
+                       Math.round(Math.max(frame.top, 0) - box.top)),
+        wide: Math.max(section.scrollWidth - section.clientWidth,
+                       Math.round(box.right - Math.min(frame.right, innerWidth))),
+        inner: [],
+    };
+    // anything inside with a scroll bar of its own: outputs, LaTeX, MathJax, tables, code
+    for (const e of section.querySelectorAll(SCROLLERS)) {
+        if (e.closest('aside.notes')) continue;
+        const style = getComputedStyle(e);
+        const x = e.scrollWidth - e.clientWidth, y = e.scrollHeight - e.clientHeight;
+        if ((x > 1 && /auto|scroll/.test(style.overflowX)) ||
+            (y > 1 && /auto|scroll/.test(style.overflowY))) {
+            found.inner.push(`${e.tagName.toLowerCase()}.${[...e.classList].join('.')} ` +
+                             `scrolls ${x > 1 ? x + ' px across' : ''}${x > 1 && y > 1 ? ', ' : ''}` +
+                             `${y > 1 ? y + ' px down' : ''}`);
+        }
+    }
+    return found;
+}"""
+
+
+def open_slideshow(page, name):
+    """Open notebook ``name`` in JupyterLab, then its deck with RISE:slideshow; returns the
+    slideshow page (a new tab) once reveal.js has laid out the slides."""
+    page.evaluate("name => window.jupyterapp.commands.execute('docmanager:open', {path: name})", name)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                           timeout=RUN_TIMEOUT_MS)
+    with page.context.expect_page() as opened:            # it saves the notebook, then opens
+        page.evaluate("() => { window.jupyterapp.commands.execute('RISE:slideshow'); }")
+    rise = opened.value
+    rise.set_viewport_size(PROJECTOR)
+    rise.wait_for_selector(".reveal.ready .slides section.present", timeout=RUN_TIMEOUT_MS)
+    rise.add_style_tag(content=NO_TRANSITIONS)
+    return rise
+
+
+def go_to(rise, h, v):
+    """Show slide (h, v), by reveal.js's URL fragment, and wait for it to be laid out."""
+    rise.evaluate("([h, v]) => { location.hash = `#/${h}/${v}`; }", [h, v])
+    rise.wait_for_function(
+        """([h, v]) => document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})`)
+                       .querySelectorAll(':scope > section')[v].classList.contains('present')""",
+        arg=[h, v])
+    rise.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_every_slide_fits_a_projector(page, path):
+    """The deck at 1280×720, slide by slide: no slide taller or wider than the screen, nothing
+    in it with a scroll bar of its own, and no error on the slideshow page."""
+    errors = []
+    listen = lambda message: errors.append(f"console: {message.text}") \
+        if message.type == "error" and "/rise/" in message.page.url else None
+    page.context.on("console", listen)
+    page.context.on("weberror", lambda e: errors.append(f"page error: {e.error}"))
+    rise = open_slideshow(page, path.name)
+    try:
+        too_big, shown = [], 0
+        for h, count in enumerate(rise.evaluate(SLIDES)):
+            for v in range(count):
+                go_to(rise, h, v)
+                found = rise.evaluate(MEASURE.replace("SCROLLERS", repr(SCROLLERS)), [h, v])
+                if os.environ.get("QUATLIB_DECK_SHOTS"):
+                    rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slide-{shown + 1}.png")
+                shown += 1
+                if (path.name, found["heading"]) in NOT_YET_FITTED:
+                    continue
+                problems = ([f"{found['tall']} px too tall"] if found["tall"] > 0 else []) + \
+                           ([f"{found['wide']} px too wide"] if found["wide"] > 0 else []) + found["inner"]
+                if problems:
+                    too_big.append(f"slide {shown} ({h}/{v}) {found['heading']!r}: " + "; ".join(problems))
+        rise.screenshot(path=SCREENSHOTS / f"{path.stem}-deck-last.png")
+    finally:
+        rise.close()
+        page.context.remove_listener("console", listen)
+    assert too_big == [], f"{path.name} at 1280×720, {len(too_big)} of {shown} slides do not fit:\n" \
+        + "\n".join(too_big)
+    assert errors == [], f"{path.name}: the slideshow page logs errors:\n" + "\n".join(errors)

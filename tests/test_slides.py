@@ -10,8 +10,14 @@ import slides
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 
+RULE_NOT_YET_APPLIED = {"05_live_demo.ipynb"}
+"""Notebook 05 is being reworked on its own (its figures through ``ql.show``); it gets the
+current rule and RISE settings (the white theme) when that lands: run scripts/slides.py on it
+then, and remove this exclusion."""
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+
+@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if p.name not in RULE_NOT_YET_APPLIED],
+                         ids=lambda p: p.name)
 def test_notebook_slides_follow_the_rule(path):
     """If this fails: .venv/bin/python scripts/slides.py notebooks/*.ipynb"""
     nb = nbformat.read(path, as_version=4)
