@@ -1,5 +1,8 @@
-"""Every notebook in JupyterLab, in a real browser: it runs, shows no error, draws its figures;
-and in notebook 05, moving the angle slider changes the quaternion shown.
+"""Every notebook in JupyterLab, in a real browser: it runs, shows no error (in its outputs or
+on the page's console), draws its figures; in notebook 05, moving the angle slider changes
+the quaternion shown. Every deck in the RISE slideshow at a projector's 1280×720: each slide
+fits without scrolling, the slideshow page logs no error, and the speaker view shows the
+notes.
 
 JupyterLab serves a temporary copy of notebooks/ (running cells and autosaving there leave the
 committed notebooks alone) on 127.0.0.1, a free port, with a random token. It is loaded once,
@@ -196,10 +199,41 @@ def shown_q(page):
     return np.array([float(x) for x in Q_LINE.search(text).group(1).split(",")]), text
 
 
+def page_errors(page, errors, allowed=frozenset()):
+    """Collect the console errors (but those in ``allowed``) and uncaught exceptions of ``page``
+    into ``errors``; returns a function that stops collecting."""
+    def console(message):
+        if message.type == "error" and message.text not in allowed:
+            errors.append(f"console: {message.text}")
+
+    def uncaught(error):
+        errors.append(f"uncaught: {error}")
+
+    page.on("console", console)
+    page.on("pageerror", uncaught)
+
+    def stop():
+        page.remove_listener("console", console)
+        page.remove_listener("pageerror", uncaught)
+    return stop
+
+
+KNOWN_SLIDESHOW_ERRORS = {"RangeError: Maximum call stack size exceeded"}
+"""Console errors that jupyterlab-rise 0.43.1 logs on its slideshow page whatever the notebook:
+its own bundle (JupyterLab 4.3.4's packages, @jupyter/web-components 0.16.7) recurses in the
+design tokens when the notebook's hidden toolbar (a jp-toolbar) is attached. It happens with
+every other extension blocked and with JupyterLab 4.3.4 installed too, so no pin of
+JupyterLab or of the shared packages removes it; jupyterlab-rise 0.42.0 does not log it but
+lays out every slide differently (README, "Presenting"). Only this exact message is let
+through: any other error on the slideshow page, or any error on the JupyterLab page, fails."""
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
 def test_notebook_runs_in_the_browser(page, lab, path):
     base, token = lab
     SCREENSHOTS.mkdir(exist_ok=True)
+    errors = []
+    stop = page_errors(page, errors)
     try:
         prompts = run_all_cells(page, base, token, path.name)
     finally:
@@ -219,6 +253,8 @@ def test_notebook_runs_in_the_browser(page, lab, path):
     if path.name.startswith("05_"):
         check_the_angle_slider(page, path)
         check_the_slideshow(page, path)
+    stop()
+    assert errors == [], f"{path.name}: the JupyterLab page logs errors:\n" + "\n".join(errors)
 
 
 def check_the_angle_slider(page, path):
@@ -284,8 +320,6 @@ NOT_YET_FITTED = {("05_live_demo.ipynb", "The demo")}
 """Slides (notebook, heading) left out of the fit check: notebook 05's live-demo slide is being
 reworked on its own; remove this entry when that rework lands."""
 
-NO_TRANSITIONS = ".reveal .slides section, .reveal .slides section * { transition: none !important; }"
-
 SLIDES = """() => [...document.querySelectorAll('.reveal .slides > section')]
                   .map(s => Math.max(1, s.querySelectorAll(':scope > section').length))"""
 
@@ -295,93 +329,140 @@ SCROLLERS = ", ".join([".jp-Cell", ".jp-OutputArea", ".jp-OutputArea-output", ".
                        ".cm-scroller", ".jp-InputArea-editor"])
 """What could have a scroll bar of its own inside a slide."""
 
-MEASURE = """([h, v]) => {
-    const slides = document.querySelector('.reveal .slides');
-    const section = document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})`)
-                        .querySelectorAll(':scope > section')[v];
-    const heading = section.querySelector('h1, h2, h3');
-    const text = (heading ? heading.textContent : section.innerText).replace('¶', '').trim();
-    const box = section.getBoundingClientRect(), frame = slides.getBoundingClientRect();
-    const found = {
-        heading: text.split('\\n')[0].slice(0, 80),
-        // the slide itself: a scroll box (RISE makes one of a tall slide), or past the frame
-        tall: Math.max(section.scrollHeight - section.clientHeight,
-                       Math.round(box.bottom - Math.max(frame.bottom, innerHeight)),
-                       Math.round(Math.max(frame.top, 0) - box.top)),
-        wide: Math.max(section.scrollWidth - section.clientWidth,
-                       Math.round(box.right - Math.min(frame.right, innerWidth))),
-        inner: [],
-    };
-    // anything inside with a scroll bar of its own: outputs, LaTeX, MathJax, tables, code
-    for (const e of section.querySelectorAll(SCROLLERS)) {
-        if (e.closest('aside.notes')) continue;
-        const style = getComputedStyle(e);
-        const x = e.scrollWidth - e.clientWidth, y = e.scrollHeight - e.clientHeight;
-        if ((x > 1 && /auto|scroll/.test(style.overflowX)) ||
-            (y > 1 && /auto|scroll/.test(style.overflowY))) {
-            found.inner.push(`${e.tagName.toLowerCase()}.${[...e.classList].join('.')} ` +
-                             `scrolls ${x > 1 ? x + ' px across' : ''}${x > 1 && y > 1 ? ', ' : ''}` +
-                             `${y > 1 ? y + ' px down' : ''}`);
+STEP_AND_MEASURE = """async () => {
+    // every slide and subslide in turn, by reveal.js's API (its postMessage interface: RISE
+    // keeps the Reveal object to itself), without transitions; measured once laid out
+    const reveal = (method, ...args) => window.postMessage(JSON.stringify({method, args}), '*');
+    reveal('configure', {transition: 'none', backgroundTransition: 'none'});
+    const frame = document.querySelector('.reveal .slides');
+    const stacks = [...frame.querySelectorAll(':scope > section')];
+    const frames = () => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+    const results = [];
+    for (const [h, stack] of stacks.entries()) {
+        const sections = [...stack.querySelectorAll(':scope > section')];
+        for (const [v, section] of sections.entries()) {
+            reveal('slide', h, v);
+            for (let t = 0; !section.classList.contains('present'); t++) {
+                if (t > 200) throw new Error(`slide ${h}/${v} did not show`);
+                await frames();
+            }
+            await frames();
+            const heading = section.querySelector('h1, h2, h3');
+            const text = (heading ? heading.textContent : section.innerText).replace('¶', '').trim();
+            const box = section.getBoundingClientRect(), outer = frame.getBoundingClientRect();
+            const found = {
+                h, v, heading: text.split('\\n')[0].slice(0, 80),
+                // the slide itself: a scroll box (RISE makes one of a tall slide), or past the frame
+                tall: Math.max(section.scrollHeight - section.clientHeight,
+                               Math.round(box.bottom - Math.max(outer.bottom, innerHeight)),
+                               Math.round(Math.max(outer.top, 0) - box.top)),
+                wide: Math.max(section.scrollWidth - section.clientWidth,
+                               Math.round(box.right - Math.min(outer.right, innerWidth))),
+                inner: [],
+            };
+            // anything inside with a scroll bar of its own: outputs, LaTeX, MathJax, tables, code
+            for (const e of section.querySelectorAll(SCROLLERS)) {
+                if (e.closest('aside.notes')) continue;
+                const style = getComputedStyle(e);
+                const x = e.scrollWidth - e.clientWidth, y = e.scrollHeight - e.clientHeight;
+                if ((x > 1 && /auto|scroll/.test(style.overflowX)) ||
+                    (y > 1 && /auto|scroll/.test(style.overflowY))) {
+                    found.inner.push(`${e.tagName.toLowerCase()}.${[...e.classList].join('.')} scrolls ` +
+                        [x > 1 ? `${x} px across` : '', y > 1 ? `${y} px down` : ''].filter(Boolean).join(', '));
+                }
+            }
+            results.push(found);
         }
     }
-    return found;
-}"""
+    return results;
+}""".replace("SCROLLERS", repr(SCROLLERS))
 
 
-def open_slideshow(page, name):
-    """Open notebook ``name`` in JupyterLab, then its deck with RISE:slideshow; returns the
-    slideshow page (a new tab) once reveal.js has laid out the slides."""
-    page.evaluate("name => window.jupyterapp.commands.execute('docmanager:open', {path: name})", name)
-    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
-                           timeout=RUN_TIMEOUT_MS)
-    with page.context.expect_page() as opened:            # it saves the notebook, then opens
-        page.evaluate("() => { window.jupyterapp.commands.execute('RISE:slideshow'); }")
+def open_slideshow(page, name, errors):
+    """Open the deck of notebook ``name``, open in JupyterLab, with RISE:slideshow; returns the
+    slideshow page (a new tab) once reveal.js has laid out the slides. Its console errors and
+    uncaught exceptions, from its first script on, go to ``errors``."""
+    listen = lambda new: page_errors(new, errors, KNOWN_SLIDESHOW_ERRORS)   # before it runs anything
+    page.context.on("page", listen)
+    try:
+        with page.context.expect_page() as opened:        # it saves the notebook, then opens
+            page.evaluate("() => { window.jupyterapp.commands.execute('RISE:slideshow'); }")
+    finally:
+        page.context.remove_listener("page", listen)
     rise = opened.value
     rise.set_viewport_size(PROJECTOR)
     rise.wait_for_selector(".reveal.ready .slides section.present", timeout=RUN_TIMEOUT_MS)
-    rise.add_style_tag(content=NO_TRANSITIONS)
     return rise
 
 
+SPEAKER_VIEW_DECK = "01_relations.ipynb"
+"""The deck whose speaker view the test opens (once: the view loads the deck twice more)."""
+
+
+def check_the_speaker_view(rise, path):
+    """Key s opens reveal.js's speaker view in a new window; on a slide with a notes cell it
+    shows that cell's text (as its Markdown source: RISE does not render hidden cells)."""
+    with rise.context.expect_page() as opened:
+        rise.keyboard.press("s")
+    view = opened.value
+    try:
+        view.wait_for_function("""() => { const frames = [...document.querySelectorAll('iframe')];
+            return frames.length == 2 && frames.every(f => f.contentDocument &&
+                f.contentDocument.querySelector('.reveal.ready section.present')); }""",
+                               timeout=RUN_TIMEOUT_MS)
+        slides = [(h, 0) for h in range(len(rise.evaluate(SLIDES)))]
+        h, v = next((h, v) for h, v in slides[1:] if rise.evaluate(
+            "([h]) => !!document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})"
+            " > section:first-child aside.notes`)", [h, v]))
+        go_to(rise, h, v)
+        notes = rise.evaluate("() => document.querySelector('section.present aside.notes').innerText")
+        assert notes.strip()
+        view.wait_for_function("""text => { const n = document.querySelector('.speaker-controls-notes');
+            return n && !n.classList.contains('hidden') && n.innerText.includes(text); }""",
+                               arg=notes.strip()[:60], timeout=30_000)
+        view.screenshot(path=SCREENSHOTS / f"{path.stem}-speaker-view.png")
+    finally:
+        view.close()
+
+
 def go_to(rise, h, v):
-    """Show slide (h, v), by reveal.js's URL fragment, and wait for it to be laid out."""
-    rise.evaluate("([h, v]) => { location.hash = `#/${h}/${v}`; }", [h, v])
+    """Show slide (h, v), by reveal.js's postMessage API, and wait for it to be shown."""
+    rise.evaluate("([h, v]) => window.postMessage(JSON.stringify({method: 'slide', args: [h, v]}), '*')",
+                  [h, v])
     rise.wait_for_function(
         """([h, v]) => document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})`)
                        .querySelectorAll(':scope > section')[v].classList.contains('present')""",
         arg=[h, v])
-    rise.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
 def test_every_slide_fits_a_projector(page, path):
-    """The deck at 1280×720, slide by slide: no slide taller or wider than the screen, nothing
-    in it with a scroll bar of its own, and no error on the slideshow page."""
+    """The deck at 1280×720, with its stored outputs, slide by slide: no slide taller or wider
+    than the screen, nothing in it with a scroll bar of its own, and no error on the slideshow
+    page (collect all, then fail once)."""
+    page.evaluate("name => window.jupyterapp.commands.execute('docmanager:open', {path: name})",
+                  path.name)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                           timeout=RUN_TIMEOUT_MS)
     errors = []
-    listen = lambda message: errors.append(f"console: {message.text}") \
-        if message.type == "error" and "/rise/" in message.page.url else None
-    page.context.on("console", listen)
-    page.context.on("weberror", lambda e: errors.append(f"page error: {e.error}"))
-    rise = open_slideshow(page, path.name)
+    rise = open_slideshow(page, path.name, errors)
     try:
-        too_big, shown = [], 0
-        for h, count in enumerate(rise.evaluate(SLIDES)):
-            for v in range(count):
-                go_to(rise, h, v)
-                found = rise.evaluate(MEASURE.replace("SCROLLERS", repr(SCROLLERS)), [h, v])
-                if os.environ.get("QUATLIB_DECK_SHOTS"):
-                    rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slide-{shown + 1}.png")
-                shown += 1
-                if (path.name, found["heading"]) in NOT_YET_FITTED:
-                    continue
-                problems = ([f"{found['tall']} px too tall"] if found["tall"] > 0 else []) + \
-                           ([f"{found['wide']} px too wide"] if found["wide"] > 0 else []) + found["inner"]
-                if problems:
-                    too_big.append(f"slide {shown} ({h}/{v}) {found['heading']!r}: " + "; ".join(problems))
+        found = rise.evaluate(STEP_AND_MEASURE)
         rise.screenshot(path=SCREENSHOTS / f"{path.stem}-deck-last.png")
+        seen = len(errors)              # the speaker view loads the deck twice more, in frames
+        if path.name == SPEAKER_VIEW_DECK:
+            check_the_speaker_view(rise, path)
     finally:
         rise.close()
-        page.context.remove_listener("console", listen)
-    assert too_big == [], f"{path.name} at 1280×720, {len(too_big)} of {shown} slides do not fit:\n" \
-        + "\n".join(too_big)
-    assert errors == [], f"{path.name}: the slideshow page logs errors:\n" + "\n".join(errors)
+    too_big = []
+    for number, slide in enumerate(found, start=1):
+        if (path.name, slide["heading"]) in NOT_YET_FITTED:
+            continue
+        problems = ([f"{slide['tall']} px too tall"] if slide["tall"] > 0 else []) + \
+                   ([f"{slide['wide']} px too wide"] if slide["wide"] > 0 else []) + slide["inner"]
+        if problems:
+            too_big.append(f"slide {number} ({slide['h']}/{slide['v']}) {slide['heading']!r}: "
+                           + "; ".join(problems))
+    assert too_big == [], f"{path.name} at 1280×720, {len(too_big)} of {len(found)} slides do not " \
+        "fit:\n" + "\n".join(too_big)
+    assert errors[:seen] == [], f"{path.name}: the slideshow page logs errors:\n" + "\n".join(errors)
