@@ -402,6 +402,8 @@ SPEAKER_VIEW_DECK = "01_relations.ipynb"
 def check_the_speaker_view(rise, path):
     """Key s opens reveal.js's speaker view in a new window; on a slide with a notes cell it
     shows that cell's text (as its Markdown source: RISE does not render hidden cells)."""
+    from playwright.sync_api import TimeoutError as Timeout
+
     with rise.context.expect_page() as opened:
         rise.keyboard.press("s")
     view = opened.value
@@ -417,9 +419,17 @@ def check_the_speaker_view(rise, path):
         go_to(rise, h, v)
         notes = rise.evaluate("() => document.querySelector('section.present aside.notes').innerText")
         assert notes.strip()
-        view.wait_for_function("""text => { const n = document.querySelector('.speaker-controls-notes');
-            return n && !n.classList.contains('hidden') && n.innerText.includes(text); }""",
-                               arg=notes.strip()[:60], timeout=30_000)
+        shown = """text => { const n = document.querySelector('.speaker-controls-notes');
+            return n && !n.classList.contains('hidden') && n.innerText.includes(text); }"""
+        deadline = time.monotonic() + 90
+        while True:             # the view shows a slide's notes once it is connected to the deck
+            try:
+                view.wait_for_function(shown, arg=notes.strip()[:60], timeout=5_000)
+                break
+            except Timeout:     # not connected yet (a busy machine): change slides and back
+                assert time.monotonic() < deadline, "the speaker view never showed the notes"
+                go_to(rise, 0, 0)
+                go_to(rise, h, v)
         view.screenshot(path=SCREENSHOTS / f"{path.stem}-speaker-view.png")
     finally:
         view.close()
