@@ -401,7 +401,7 @@ SPEAKER_VIEW_DECK = "01_relations.ipynb"
 
 def check_the_speaker_view(rise, path):
     """Key s opens reveal.js's speaker view in a new window; on a slide with a notes cell it
-    shows that cell's text (as its Markdown source: RISE does not render hidden cells)."""
+    shows that cell's text (its Markdown source, then the rendered text)."""
     from playwright.sync_api import TimeoutError as Timeout
 
     with rise.context.expect_page() as opened:
