@@ -18,8 +18,10 @@ The rule, in order:
 - a code cell of imports only (every notebook's second cell) is skipped, not shown;
 - every other cell continues the slide it is on (``-``).
 
-The notebook's ``rise`` metadata turns on scrolling, for slides taller than the screen; its
-other RISE settings are kept. Every notebook is read and validated before any is written,
+Cells are split, and ``notebooks/rise.css`` caps a figure's height, so that every slide fits
+a 1280×720 projector (the browser test checks each one). The notebook's ``rise`` metadata
+turns on scrolling, as a fallback for a slide taller than the screen, and sets reveal.js's
+``white`` theme, which needs no web fonts; its other RISE settings are kept. Every notebook is read and validated before any is written,
 and each is written atomically.
 """
 
