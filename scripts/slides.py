@@ -7,21 +7,31 @@ cell's source or outputs), and the test suite checks that it was run:
 
 The rule, in order:
 
+- a markdown cell tagged ``notes`` is a speaker-notes cell (``notes``): RISE shows it only in
+  its speaker view, the student edition drops it, the instructor handout shows it as notes;
+  for the rest of the rule it is not there (the cell after it follows the cell before it);
 - a markdown cell starting with ``# `` or ``## `` (a title or a section) starts a slide;
 - a markdown cell starting with ``### `` (an exercise, a step), or any other markdown
   cell that follows a shown code cell (the next idea), starts a subslide;
+- a code cell that draws a figure (it calls ``ql.show``) and follows a shown code cell starts
+  a subslide, so that a figure never shares a slide with another cell's output;
 - a code cell of imports only (every notebook's second cell) is skipped, not shown;
 - every other cell continues the slide it is on (``-``).
 
-The notebook's ``rise`` metadata turns on scrolling, for slides taller than the screen; its
-other RISE settings are kept. Every notebook is read and validated before any is written,
+Cells are split, and ``notebooks/rise.css`` caps a figure's height, so that every slide fits
+a 1280×720 projector (the browser test checks each one). The notebook's ``rise`` metadata
+turns on scrolling, as a fallback for a slide taller than the screen, and sets reveal.js's
+``white`` theme, which needs no web fonts; its other RISE settings are kept. Every notebook is read and validated before any is written,
 and each is written atomically.
 """
 
 
 from nbtools import Parser, read_notebook, run, write_notebook
 
-RISE = {"scroll": True}
+NOTES = "notes"
+"""The tag of a speaker-notes cell (what to say, what to click, what the class should notice)."""
+
+RISE = {"scroll": True, "theme": "white"}
 """The notebook-level RISE settings this sets (they override JupyterLab's RISE settings)."""
 
 
@@ -41,15 +51,49 @@ def slide_type(cell, previous=None):
     'skip'
     >>> slide_type(new_code_cell("ql.from_matrix(M1)"))
     '-'
+    >>> slide_type(new_code_cell('ql.show(fig, "The 24.")'), previous=new_code_cell("print(t)"))
+    'subslide'
+    >>> slide_type(new_markdown_cell("Say: ...", metadata={"tags": ["notes"]}))
+    'notes'
     """
     source = cell.source.lstrip()
+    if is_notes(cell):
+        return "notes"
     if cell.cell_type == "markdown":
         if source.startswith(("# ", "## ")):
             return "slide"
-        shown_code = previous is not None and previous.cell_type == "code" and not _imports(previous)
+        shown_code = _shown_code(previous)
         if source.startswith("### ") or shown_code:
             return "subslide"
+    elif _draws(cell) and _shown_code(previous):
+        return "subslide"
     return "skip" if _imports(cell) else "-"
+
+
+def is_notes(cell):
+    """Whether ``cell`` is a speaker-notes cell: a markdown cell tagged ``notes``."""
+    return cell.cell_type == "markdown" and NOTES in cell.metadata.get("tags", [])
+
+
+def slide_types(cells):
+    """The slide type of each of ``cells``, in order: each cell follows the last cell before it
+    that is not a notes cell."""
+    types, previous = [], None
+    for cell in cells:
+        types.append(slide_type(cell, previous))
+        if not is_notes(cell):
+            previous = cell
+    return types
+
+
+def _shown_code(cell):
+    """Whether ``cell`` is a code cell that the slides show (not the skipped imports)."""
+    return cell is not None and cell.cell_type == "code" and not _imports(cell)
+
+
+def _draws(cell):
+    """Whether code cell ``cell`` draws a figure: it ends in ``ql.show(fig, alt)``."""
+    return "ql.show(" in cell.source
 
 
 def _imports(cell):
@@ -61,8 +105,8 @@ def _imports(cell):
 
 def apply(nb):
     """Set the slide type of every cell of ``nb`` and the `RISE` settings, in place."""
-    for previous, cell in zip([None, *nb.cells], nb.cells):
-        cell.metadata.setdefault("slideshow", {})["slide_type"] = slide_type(cell, previous)
+    for cell, kind in zip(nb.cells, slide_types(nb.cells)):
+        cell.metadata.setdefault("slideshow", {})["slide_type"] = kind
     nb.metadata.setdefault("rise", {}).update(RISE)
     return nb
 
