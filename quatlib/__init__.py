@@ -45,7 +45,7 @@ from . import checks, exercises, symbolic
 from .cube import (
     KINDS, cube_kinds, cube_names, cube_rotations, det_exact, from_axis_images, signed_permutations,
 )
-from .demo import demo_state, live_view, plot_steps
+from .demo import LiveFigure, demo_state, live_demo, live_state, plot_steps
 from .exercises import check
 from .explain import Explanation, explain
 from .opk import from_opk, to_opk
@@ -67,10 +67,10 @@ from .rotation import (
 )
 
 __all__ = [
-    "COMPONENTS", "Explanation", "KINDS", "TOL", "SingularityError",
+    "COMPONENTS", "Explanation", "KINDS", "LiveFigure", "TOL", "SingularityError",
     "check", "checks", "choose_pivot", "cube_kinds", "cube_names", "cube_rotations", "demo_state",
     "det_exact", "exercises", "explain", "from_axis_angle", "from_axis_images", "from_matrix",
-    "from_opk", "live_view", "pivot_terms", "plot_errors", "plot_opk_errors", "plot_opk_step",
+    "from_opk", "live_demo", "live_state", "pivot_terms", "plot_errors", "plot_opk_errors", "plot_opk_step",
     "plot_pivot_terms", "plot_steps", "plot_terms_vs_angle", "plot_triad", "relation_matrix",
     "show", "signed_permutations", "symbolic", "to_axis_angle", "to_matrix", "to_opk",
 ]

@@ -1,21 +1,28 @@
 """The live demo of notebook 05: one rotation, algorithm E.2.3 next to "always q_s".
 
 `demo_state` computes everything the demo shows for one rotation matrix, or for an
-axis and an angle; `plot_steps` draws its text lines on an ``ax``; `live_view` is the
-callback the notebook hands to ``ipywidgets.interactive_output``: it prints the
-quaternions and draws the E-42 terms, the rotated axes and both methods side by side.
-The steps are written from `quatlib.relations`, the same definitions the
-algorithm computes with, so the text cannot drift from the numbers.
+axis and an angle; `live_state` does it for the values of the demo's controls (a name of
+the 24, or an axis and an angle in degrees) and adds the lines the demo prints.
+`LiveFigure` is the demo's figure, drawn once: the E-42 terms with the pivot highlighted
+and the rotated axes, its artists updated in place for each new state, rendered by Agg
+to PNG. `live_demo` wires the notebook's ipywidgets controls to both: the text, and the
+figure with its alt text, in HTML widgets. `plot_steps` draws the text lines on an ``ax``,
+for a static figure. The steps are written from `quatlib.relations`, the same definitions
+the algorithm computes with, so the text cannot drift from the numbers.
 """
+
+import base64
+import html
+import io
 
 import numpy as np
 
 from .cube import cube_names, cube_rotations
-from .plots import plot_pivot_terms, plot_triad
+from .plots import AXIS_COLORS, COMPONENT_COLORS, TERM_LABELS, style_pivot_bars
 from .relations import COMPONENTS, relation_entries
 from .rotation import (
     TOL, SingularityError, _as_array, _as_rotation, _check_flag, _real, _shown, choose_pivot,
-    from_axis_angle, from_matrix, relation_matrix, to_matrix,
+    from_axis_angle, from_matrix, relation_matrix, to_axis_angle, to_matrix,
 )
 
 
@@ -160,8 +167,8 @@ SLIDERS = "axis and angle of the sliders"
 """The first choice of notebook 05's matrix menu: not one of the 24, but the sliders' rotation."""
 
 
-def live_view(name=SLIDERS, azimuth=30.0, elevation=20.0, degrees=120.0, printed=False):
-    """Print and draw `demo_state` of one rotation: the callback of notebook 05's widgets.
+def live_state(name=SLIDERS, azimuth=30.0, elevation=20.0, degrees=120.0, printed=False):
+    """`demo_state` of the rotation the demo's controls set, with the lines it prints.
 
     Parameters
     ----------
@@ -175,12 +182,21 @@ def live_view(name=SLIDERS, azimuth=30.0, elevation=20.0, degrees=120.0, printed
     printed : bool
         Round M to 8 decimals first, as a printed matrix (Example E-4 prints 8).
 
-    It prints M and both quaternions, then shows (``plt.show()``) a figure: the E-42
-    terms with the pivot highlighted, the rotated axes, and the steps of E.2.3 next to
-    those of "always q_s".
-    """
-    import matplotlib.pyplot as plt      # only here: importing quatlib touches no pyplot state
+    Returns
+    -------
+    dict
+        `demo_state`'s, and ``title`` (the name, or the angle and axis), ``verdict`` (how
+        "always q_s" fares) and ``summary``: the lines the demo prints (title, M, q by E.2.3,
+        q by always q_s, the verdict).
 
+    Examples
+    --------
+    >>> state = live_state("identity")
+    >>> print("\\n".join(state["summary"][-3:]))
+    q by E.2.3 (pivot q_s): (+1.000000, +0.000000, +0.000000, +0.000000)
+    q by always q_s:       (+1.000000, +0.000000, +0.000000, +0.000000)
+                           off from E.2.3 by 0.0e+00
+    """
     names = cube_names()
     if not isinstance(name, str) or name != SLIDERS and name not in names:
         raise ValueError(f"expected name=SLIDERS or one of the 24 cube_names(), e.g. "
@@ -197,23 +213,240 @@ def live_view(name=SLIDERS, azimuth=30.0, elevation=20.0, degrees=120.0, printed
     else:
         state = demo_state(cube_rotations()[names.index(name)], digits=digits)
         title = name
-    pivot = COMPONENTS[state["pivot"]]
     if state["q_s"] is None:
         q_s, verdict = "fails", state["q_s_failure"]
     else:
         q_s, verdict = _vector(state["q_s"]), f"off from E.2.3 by {state['q_s_error']:.1e}"
     matrix = np.array2string(state["M"], precision=8, suppress_small=True, prefix="M = ")
-    print(f"{title}\nM = {matrix}\n"
-          f"q by E.2.3 (pivot {pivot}): {_vector(state['q'])}\n"
-          f"q by always q_s:       {q_s}  ({verdict})")
+    summary = [title, *f"M = {matrix}".splitlines(),
+               f"q by E.2.3 (pivot {COMPONENTS[state['pivot']]}): {_vector(state['q'])}",
+               f"q by always q_s:       {q_s}", f"{'':23}{verdict}"]
+    return {**state, "title": title, "verdict": verdict, "summary": summary}
 
-    fig = plt.figure(figsize=(12, 7), layout="constrained")
-    top, bottom = fig.subfigures(2, 1, height_ratios=(1.3, 1))
-    bars = plot_pivot_terms(top.add_subplot(1, 2, 1), state["M"])
-    bars.set_title(f"E-42 terms: the largest, {pivot}, is the pivot")
-    bars.tick_params(labelsize="medium")
-    plot_triad(top.add_subplot(1, 2, 2, projection="3d"), state["M"], title=title)
-    left, right = bottom.subplots(1, 2)
-    plot_steps(left, state["steps"], title=f"E.2.3, pivot {pivot}")
-    plot_steps(right, [*state["q_s_steps"], verdict], title="always q_s")
-    plt.show()
+
+def _arrow(v, toward, head=0.25, spread=np.radians(15)):
+    """The points of an arrow from 0 to v, its two barbs at the tip in the plane facing
+    ``toward`` (the viewer), as one polyline: 0, tip, barb, tip, barb."""
+    side = np.cross(v, toward)
+    if np.linalg.norm(side) < 1e-9:                       # v points at the viewer
+        side = np.cross(v, [0.0, 0.0, 1.0] if abs(v[2]) < 0.9 else [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    back = head * np.cos(spread) * v
+    return np.array([0 * v, v, v - back + head * np.sin(spread) * side, v,
+                     v - back - head * np.sin(spread) * side])
+
+
+class LiveFigure:
+    """The live demo's figure, drawn once: the E-42 terms of one rotation, the pivot
+    highlighted, next to where the rotation sends the axes X, Y, Z.
+
+    The layout is fixed and everything that never changes (axes, ticks, the dashed x, y, z)
+    is drawn once and kept as a background; `update` moves the changing artists in place
+    (the bars' heights, styles and labels, the rotated axes and their labels, the rotation
+    axis, the title) and draws only those over the background. `png` gives the result as
+    PNG bytes. No pyplot: it is a plain Agg figure, owned by this object.
+
+    Parameters
+    ----------
+    width, height : float
+        Size in inches, 5.4 × 3.3 by default: 540 × 330 pixels at ``dpi=100``, the part of a
+        1280 × 720 slide the demo leaves for it.
+    dpi : float
+
+    Examples
+    --------
+    >>> live = LiveFigure()
+    >>> live.update(live_state("identity"))
+    >>> live.png()[:8]
+    b'\\x89PNG\\r\\n\\x1a\\n'
+    >>> live.alt
+    'Bar chart of the four E-42 terms, the pivot q_s highlighted, beside where the rotation (identity) sends the axes X, Y, Z.'
+    """
+
+    VIEW = (20, 30)
+    """Elevation and azimuth of the 3D view, in degrees, as in `quatlib.plot_triad`."""
+
+    def __init__(self, width=5.4, height=3.3, dpi=100):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.figure = fig = Figure(figsize=(width, height), dpi=dpi)
+        FigureCanvasAgg(fig)
+        self._bars_ax = ax = fig.add_axes((0.09, 0.1, 0.38, 0.76))
+        self.bars = ax.bar(range(4), np.ones(4), color=COMPONENT_COLORS, edgecolor="black",
+                           linewidth=0)
+        self._labels = [ax.text(r, 1, "", ha="center", va="bottom", fontsize="small")
+                        for r in range(4)]
+        ax.set(xticks=range(4), xticklabels=TERM_LABELS, ylim=(0, 4.6), yticks=range(5))
+        ax.set_title(" ", fontsize="medium")
+        self._axes3d = ax3 = fig.add_axes((0.5, 0.0, 0.5, 1.0), projection="3d")
+        e, a = np.radians(self.VIEW)
+        self._toward = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+        for j in range(3):
+            ax3.plot(*np.stack([np.zeros(3), np.eye(3)[j]]).T, color="0.6", linestyle="--",
+                     linewidth=0.8)
+        [self._axis_line] = ax3.plot([0, 0], [0, 0], [0, 0], color="black", linewidth=0.8)
+        self.arrows = [ax3.plot(*np.zeros((3, 5)), color=color, linewidth=2)[0]
+                       for color in AXIS_COLORS]
+        self._names = [ax3.text(0, 0, 0, f"{n}'", color=color, ha="center", va="center",
+                                fontsize="small") for n, color in zip("XYZ", AXIS_COLORS)]
+        ax3.set(xlim=(-1, 1), ylim=(-1, 1), zlim=(-1, 1), xticks=[], yticks=[], zticks=[])
+        ax3.set_box_aspect((1, 1, 1))
+        ax3.view_init(*self.VIEW)
+        self._moving = [*self.bars, *self._labels, ax.title, self._axis_line, *self.arrows,
+                        *self._names]
+        for artist in self._moving:
+            artist.set_animated(True)                     # left out of the background
+        self._background = None
+        self.alt = None
+
+    def update(self, state):
+        """Show ``state`` (from `live_state`, or `demo_state` with a ``title``): move the
+        artists to it and draw them over the background, which is drawn on the first call."""
+        M, terms = np.asarray(state["M"], dtype=float), np.asarray(state["terms"], dtype=float)
+        if M.shape != (3, 3) or terms.shape != (4,):
+            raise ValueError(f"expected the state of one rotation (M of shape (3, 3), four "
+                             f"terms); got shapes {M.shape} and {terms.shape}")
+        pivot = COMPONENTS[style_pivot_bars(self.bars, terms)]
+        for r, (bar, label) in enumerate(zip(self.bars, self._labels)):
+            bar.set_height(terms[r])
+            label.set_position((r, terms[r]))
+            label.set_text(f"{terms[r]:.3g}")
+        self._bars_ax.set_title(f"E-42 terms: the pivot is ${pivot}$", fontsize="medium")
+        axis, angle = to_axis_angle(from_matrix(M, check=False))
+        self._axis_line.set_visible(angle > 0)
+        self._axis_line.set_data_3d(*np.stack([-1.2 * axis, 1.2 * axis]).T)
+        for j, (arrow, name) in enumerate(zip(self.arrows, self._names)):
+            arrow.set_data_3d(*_arrow(M[:, j], self._toward).T)
+            name.set_position_3d(1.3 * M[:, j])
+        self.alt = (f"Bar chart of the four E-42 terms, the pivot {pivot} highlighted, beside "
+                    f"where the rotation ({state.get('title', 'M')}) sends the axes X, Y, Z.")
+        canvas = self.figure.canvas
+        if self._background is None:
+            canvas.draw()                                  # everything but the moving artists
+            self._background = canvas.copy_from_bbox(self.figure.bbox)
+        canvas.restore_region(self._background)
+        for artist in self._moving:
+            if artist.get_visible():
+                artist.axes.draw_artist(artist)
+
+    def png(self):
+        """The figure as it was last drawn by `update`, as PNG bytes (fast to encode)."""
+        from PIL import Image
+
+        if self._background is None:
+            raise ValueError("expected update(state) to have drawn the figure first; "
+                             "got png() before any update")
+        canvas = self.figure.canvas
+        image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba())
+        out = io.BytesIO()
+        image.convert("RGB").save(out, format="png", compress_level=1)
+        return out.getvalue()
+
+    def img(self):
+        """The figure as an HTML ``<img>`` of class ``quatlib-live-figure``: the PNG inline
+        (a data URL) and the alt text, for an ``ipywidgets.HTML`` (ipywidgets 8.1.2's Image
+        widget has no alt text, and fails on a tooltip)."""
+        width, height = self.figure.canvas.get_width_height()
+        data = base64.b64encode(self.png()).decode("ascii")
+        return (f'<img class="quatlib-live-figure" width="{width}" height="{height}" '
+                f'alt="{html.escape(self.alt)}" src="data:image/png;base64,{data}">')
+
+
+def _pre(lines, css_class):
+    return (f'<pre class="{css_class}" style="margin: 0 0 0.3em; font-size: 11px; '
+            f'line-height: 1.25; white-space: pre-wrap">' + html.escape("\n".join(lines))
+            + "</pre>")
+
+
+def live_html(state):
+    """The text of the demo for ``state`` (from `live_state`), as two HTML fragments: the
+    summary (title, M, both quaternions), and the steps of E.2.3 over those of "always q_s"."""
+    pivot = COMPONENTS[state["pivot"]]
+    summary = _pre(state["summary"], "quatlib-live-summary")
+    steps = (f"<b>E.2.3, pivot {pivot}</b>" + _pre(state["steps"], "quatlib-live-steps")
+             + "<b>always q_s</b>" + _pre([*state["q_s_steps"], state["verdict"]],
+                                          "quatlib-live-q-s"))
+    return summary, steps
+
+
+KEYS_TO_WIDGETS = """<script>
+if (!window.quatlibKeysToWidgets) {        // once per page, however often it is shown
+  window.quatlibKeysToWidgets = true;
+  const keys = ["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown",
+                "Home", "End", " "];
+  const toWidget = event => keys.includes(event.key) && !event.altKey && !event.ctrlKey
+    && !event.metaKey && event.target instanceof Element && event.target.closest(".jupyter-widgets");
+  window.addEventListener("keydown", event => {          // first of all: no shortcut for it
+    if (!toWidget(event)) return;
+    event.target.setAttribute("data-lm-suppress-shortcuts", "true");
+    setTimeout(() => event.target.removeAttribute("data-lm-suppress-shortcuts"));
+  }, true);
+  document.body.addEventListener("keydown", event => {   // the widget has had it: stop here
+    if (toWidget(event)) event.stopPropagation();
+  });
+}
+</script>"""
+"""The script that gives the keys of a focused widget to the widget, not to the slideshow.
+
+In the RISE slideshow two listeners on the document take the arrow keys, space, Page Up and
+Down, Home and End to move the deck, whatever has focus but a text field: JupyterLab's
+shortcuts (capturing, before the widget sees the key) and reveal.js (bubbling, after it). For
+such a key pressed on an ipywidgets control, the script marks the control
+``data-lm-suppress-shortcuts`` for that one key press (JupyterLab then skips its shortcuts),
+and stops the key at the page's body, after the control has taken it, so that reveal.js
+never sees it. Click outside the controls to give the keys back to the deck."""
+
+
+def live_demo(name, azimuth, elevation, degrees, printed, *, figure=None):
+    """Notebook 05's live demo: the given ipywidgets controls, wired to the text and the figure.
+
+    Parameters
+    ----------
+    name, azimuth, elevation, degrees, printed : ipywidgets widgets
+        The controls, whose ``value`` are `live_state`'s arguments: a Dropdown of `SLIDERS`
+        and `quatlib.cube_names`, three FloatSliders and a toggle.
+    figure : LiveFigure, optional
+        The figure to draw on (a new one by default).
+
+    Returns
+    -------
+    ipywidgets.HBox
+        The controls over the figure, beside the summary (title, M, both quaternions) over
+        the steps: laid out for a 1280 × 720 slide. Changing a control recomputes
+        `live_state`, updates the figure in place and sends it, as `LiveFigure.img` (PNG and
+        alt text), to an HTML widget. Its ``live`` attribute is the `LiveFigure`.
+    """
+    import ipywidgets as widgets                # only here: importing quatlib stays fast
+
+    controls = {"name": name, "azimuth": azimuth, "elevation": elevation, "degrees": degrees,
+                "printed": printed}
+    for what, control in controls.items():
+        if not isinstance(control, widgets.ValueWidget):
+            raise ValueError(f"expected {what} to be an ipywidgets control with a value; "
+                             f"got {_shown(control)}")
+    if figure is None:
+        figure = LiveFigure()
+    elif not isinstance(figure, LiveFigure):
+        raise ValueError(f"expected figure=None or a LiveFigure; got {_shown(figure)}")
+    summary, steps, image = widgets.HTML(), widgets.HTML(), widgets.HTML()
+    keys = widgets.Output(layout={"height": "0px", "overflow": "hidden"})
+    from IPython.display import HTML
+    keys.append_display_data(HTML(KEYS_TO_WIDGETS))
+    for widget in (summary, steps):
+        widget.add_class("quatlib-live-text")
+
+    def show(change=None):
+        state = live_state(**{what: c.value for what, c in controls.items()})
+        figure.update(state)
+        image.value = figure.img()                  # the figure first: it takes longest
+        summary.value, steps.value = live_html(state)
+
+    show()
+    for control in controls.values():
+        control.observe(show, names="value")
+    left = widgets.VBox([name, printed, widgets.HBox([azimuth, elevation]), degrees, image],
+                        layout={"width": "560px", "flex": "0 0 auto"})
+    box = widgets.HBox([left, widgets.VBox([summary, steps, keys], layout={"flex": "1 1 auto"})])
+    box.live = figure
+    return box

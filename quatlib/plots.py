@@ -57,6 +57,19 @@ def plot_triad(ax, M, *, title=None):
     return ax
 
 
+def style_pivot_bars(bars, terms):
+    """Style the four bars of the E-42 ``terms`` of one rotation: the pivot's solid with a
+    black edge, those that tie with it but lose the tie (ties go to the first) hatched, the
+    rest pale. Bars already styled are restyled (the live demo of notebook 05 reuses them)."""
+    p = choose_pivot(terms)
+    for r, bar in enumerate(bars):
+        pivot, tie = r == p, r != p and terms[r] == terms[p]
+        bar.set_linewidth(1.5 if pivot else 0)
+        bar.set_hatch("///" if tie else None)
+        bar.set_alpha(None if pivot else 0.45 if tie else 0.3)
+    return p
+
+
 def plot_pivot_terms(ax, M, *, title=None):
     """Bar chart of the four E-42 terms of one rotation M, the pivot highlighted.
 
@@ -67,16 +80,8 @@ def plot_pivot_terms(ax, M, *, title=None):
     if terms.ndim != 1:
         raise ValueError(f"plot_pivot_terms draws one matrix, shape (3, 3); got a stack "
                          f"of shape {terms.shape[:-1]}")
-    p = choose_pivot(terms)
     bars = ax.bar(range(4), terms, color=COMPONENT_COLORS, edgecolor="black", linewidth=0)
-    for r, bar in enumerate(bars):
-        if r == p:
-            bar.set_linewidth(1.5)
-        elif terms[r] == terms[p]:
-            bar.set_hatch("///")
-            bar.set_alpha(0.45)
-        else:
-            bar.set_alpha(0.3)
+    style_pivot_bars(bars, terms)
     ax.bar_label(bars, fmt="%.3g", fontsize="x-small")
     ax.set(xticks=range(4), xticklabels=TERM_LABELS, ylim=(0, 4.6), yticks=range(5))
     ax.tick_params(labelsize="x-small")

@@ -6,7 +6,7 @@ cell's source or outputs), and the test suite checks that it was run:
     .venv/bin/python scripts/slides.py notebooks/*.ipynb
 
 The rule, in order:
-
+- a markdown cell tagged ``notes`` is speaker notes (RISE's ``notes``: on the speaker view only);
 - a markdown cell starting with ``# `` or ``## `` (a title or a section) starts a slide;
 - a markdown cell starting with ``### `` (an exercise, a step), or any other markdown
   cell that follows a shown code cell (the next idea), starts a subslide;
@@ -33,6 +33,8 @@ def slide_type(cell, previous=None):
     >>> from nbformat.v4 import new_code_cell, new_markdown_cell
     >>> slide_type(new_markdown_cell("## Example ①\\n\\nThe homework's first example:"))
     'slide'
+    >>> slide_type(new_markdown_cell("Say: ...", metadata={"tags": ["notes"]}))
+    'notes'
     >>> slide_type(new_markdown_cell("### Exercise 2.1"))
     'subslide'
     >>> slide_type(new_markdown_cell("All four terms are 1."), previous=new_code_cell("terms"))
@@ -44,6 +46,8 @@ def slide_type(cell, previous=None):
     """
     source = cell.source.lstrip()
     if cell.cell_type == "markdown":
+        if "notes" in cell.metadata.get("tags", []):
+            return "notes"
         if source.startswith(("# ", "## ")):
             return "slide"
         shown_code = previous is not None and previous.cell_type == "code" and not _imports(previous)

@@ -3,7 +3,9 @@
     .venv/bin/python tests/benchmark.py           # N = 1,000 and 1,000,000; about 2 minutes
     .venv/bin/python tests/benchmark.py --quick   # a few seconds; tests/test_benchmark.py runs it
 
-Prints one table. Times are the median of ``--reps`` repetitions, every method once per
+Prints one table, then the Python side of one update of notebook 05's live demo: the full
+redraw it used to do (a new figure, rendered as the inline backend does) against
+quatlib.LiveFigure, drawn once and updated in place, in the same run. Times are the median of ``--reps`` repetitions, every method once per
 repetition in turn, and each ratio is the median of the per-repetition ratios ours/scipy, so
 both sides of a ratio always ran under the same conditions. Peak extra memory is what
 tracemalloc sees numpy allocate during one call, beyond the input. Errors are against
@@ -13,6 +15,7 @@ on rotations within 1e-6 of a half-turn.
 
 import argparse
 import inspect
+import io
 from importlib.metadata import version
 import platform
 import sys
@@ -93,6 +96,52 @@ def max_errors(cases):
             for name, (f, _) in METHODS.items()}
 
 
+DEMO_AXIS = (165.0, -32.0)
+"""Notebook 05's sliders: azimuth and elevation of the rotation axis, in degrees."""
+
+
+def full_redraw(state):
+    """One update of the live demo as it was before `quatlib.LiveFigure`: a new 12 × 7
+    constrained-layout figure (E-42 terms, rotated axes in 3D, both lists of steps), rendered
+    to PNG as matplotlib's inline backend renders a figure (``bbox_inches="tight"``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pivot = ql.COMPONENTS[state["pivot"]]
+    fig = plt.figure(figsize=(12, 7), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=(1.3, 1))
+    bars = ql.plot_pivot_terms(top.add_subplot(1, 2, 1), state["M"])
+    bars.set_title(f"E-42 terms: the largest, {pivot}, is the pivot")
+    bars.tick_params(labelsize="medium")
+    ql.plot_triad(top.add_subplot(1, 2, 2, projection="3d"), state["M"], title=state["title"])
+    left, right = bottom.subplots(1, 2)
+    ql.plot_steps(left, state["steps"], title=f"E.2.3, pivot {pivot}")
+    ql.plot_steps(right, [*state["q_s_steps"], state["verdict"]], title="always q_s")
+    out = io.BytesIO()
+    fig.savefig(out, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return out.getvalue()
+
+
+def demo_timings(reps):
+    """{path: seconds per update, median} and the median per-repetition ratio full/in place,
+    for one slider step of the demo (live_state included on both paths)."""
+    live = ql.LiveFigure()
+    live.update(ql.live_state(ql.demo.SLIDERS, *DEMO_AXIS, 53.65))     # drawn once
+    paths = {"full redraw": lambda state: full_redraw(state),
+             "in place (LiveFigure)": lambda state: (live.update(state), live.img())}
+    seconds = {name: [] for name in paths}
+    for k in range(reps):
+        for name, update in paths.items():
+            start = time.perf_counter()
+            update(ql.live_state(ql.demo.SLIDERS, *DEMO_AXIS, 53.66 + 0.01 * k))
+            seconds[name].append(time.perf_counter() - start)
+    ratio = float(np.median(np.divide(seconds["full redraw"], seconds["in place (LiveFigure)"])))
+    return {name: float(np.median(s)) for name, s in seconds.items()}, ratio
+
+
 def run(sizes, reps, accuracy_n, out=sys.stdout):
     """Measure and print the table; return the rows as dicts (for the test)."""
     rng = np.random.default_rng(SEED)
@@ -109,6 +158,13 @@ def run(sizes, reps, accuracy_n, out=sys.stdout):
                 ratio=ratios.get(name), memory=peak_extra_memory(f, M) / M.nbytes,
                 error_random=errors[name][0], error_half_turn=errors[name][1]))
     print_table(rows, reps, accuracy_n, out)
+    demo, ratio = demo_timings(reps)
+    say = lambda *a: print(*a, file=out)  # noqa: E731
+    say()
+    say(f"notebook 05, one slider step, Python side (live_state, figure, PNG), median of {reps}:")
+    for name, t in demo.items():
+        say(f"  {name:<22} {t * 1e3:8.1f} ms")
+    say(f"  full redraw / in place: {ratio:.1f}")
     return rows
 
 

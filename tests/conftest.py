@@ -177,3 +177,16 @@ def graded(student, tmp_path_factory):
 def blank_run(graded):
     """The student edition as it ran, top to bottom, in the grader (the blank submission)."""
     return graded["executed"] / "blank"
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Measurements the tests record (``record_property("measured: ...", line)``), e.g. the
+    live demo's latency in the browser, printed at the end of the run, from every worker."""
+    lines = [value for reports in terminalreporter.stats.values() for report in reports
+             if getattr(report, "when", None) == "call"
+             for name, value in getattr(report, "user_properties", ())
+             if str(name).startswith("measured:")]
+    if lines:
+        terminalreporter.section("measured")
+        for line in lines:
+            terminalreporter.write_line(str(line))

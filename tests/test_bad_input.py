@@ -21,8 +21,6 @@ The examples per entry scale with the hypothesis profile: ``QUATLIB_HYPOTHESIS=t
 (tests/conftest.py) runs 20 times as many.
 """
 
-import contextlib
-import io
 import math
 import re
 import warnings
@@ -680,12 +678,16 @@ def confirm_demo_axis(axis, angle, digits, result):
     confirm_e23(Arg(None, clean=result["M"], lead=()), result["q"])
 
 
-def live_view_problems(name, azimuth, elevation, degrees, printed):
+def live_state_problems(name, azimuth, elevation, degrees, printed):
     return FINE
 
 
-def confirm_live_view(name, azimuth, elevation, degrees, printed, result):
-    text = result
+LIVE_FIGURE = []
+"""One LiveFigure for every live_state example (drawn once, updated in place, as in the demo)."""
+
+
+def confirm_live_state(name, azimuth, elevation, degrees, printed, result):
+    text = "\n".join(result["summary"])
     if name.clean == ql.demo.SLIDERS:
         a, e = np.radians(float(azimuth.clean)), np.radians(float(elevation.clean))
         axis = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
@@ -696,7 +698,10 @@ def confirm_live_view(name, azimuth, elevation, degrees, printed, result):
     shown = re.search(r"q by E\.2\.3 \(pivot q_\w\): \(([^)]*)\)", text).group(1)
     shown = np.array(shown.split(", "), dtype=float)
     assert min(np.abs(shown - q).max(), np.abs(shown + q).max()) <= 2e-6, text
-    assert len(plt.get_fignums()) == 1
+    if not LIVE_FIGURE:
+        LIVE_FIGURE.append(ql.LiveFigure())
+    LIVE_FIGURE[0].update(result)
+    assert [bar.get_height() for bar in LIVE_FIGURE[0].bars] == list(result["terms"])
 
 
 def explain_problems(M, pivot, tol):
@@ -835,13 +840,13 @@ TABLE = [
     Entry("demo_state(axis=, angle=)", ql.demo_state,
           {"axis": axes(single=0.9), "angle": angles(single=0.9), "digits": DIGITS},
           demo_axis_problems, confirm_demo_axis, examples=20),
-    Entry("live_view", lambda **kwargs: printed_by(ql.live_view, **kwargs),
+    Entry("live_state", ql.live_state,
           {"name": options("name", [ql.demo.SLIDERS, *NAMES[::5]], ["nope", None, 3, ["identity"]]),
            "azimuth": options("azimuth", DEGREES, NOT_DEGREES),
            "elevation": options("elevation", DEGREES, NOT_DEGREES),
            "degrees": options("degrees", DEGREES, NOT_DEGREES),
            "printed": flags("printed")},
-          live_view_problems, confirm_live_view, examples=6),
+          live_state_problems, confirm_live_state, examples=6),
     Entry("plot_pivot_terms", call_with_figure(ql.plot_pivot_terms), {"M": one_or_more_matrices()},
           lambda M: rotation_problems(M, Arg(ql.TOL, clean=ql.TOL)) + one_matrix(M),
           confirm_pivot_bars, examples=8),
@@ -879,13 +884,6 @@ def broadcastable(a, b):
         return True
     except ValueError:
         return False
-
-
-def printed_by(f, **kwargs):
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        f(**kwargs)
-    return out.getvalue()
 
 
 PROFILE_SCALE = settings().max_examples / 100
@@ -985,10 +983,10 @@ def test_masked_entries_are_refused_naming_the_item():
     ({"azimuth": np.inf}, "azimuth"), ({"elevation": np.nan}, "elevation"),
     ({"printed": "yes"}, "printed=True or False"), ({"name": np.array(["identity"])}, "name="),
 ])
-def test_live_view_names_its_bad_argument(kwargs, named):
+def test_live_state_names_its_bad_argument(kwargs, named):
     """degrees="90" or azimuth=1j raised TypeError; azimuth=inf blamed an axis [nan nan ...]."""
     with raises(named):
-        ql.live_view(**kwargs)
+        ql.live_state(**kwargs)
 
 
 def test_demo_state_never_aliases_its_input():

@@ -24,3 +24,5 @@ def test_quick_benchmark_prints_every_method_and_goal():
         if r["method"].startswith("quatlib"):
             assert max(r["error_random"], r["error_half_turn"]) <= benchmark.MAX_ERROR
     assert f"max error of {' and '.join(benchmark.GOALS)} at most 1.5 eps: " in table
+    assert "full redraw" in table and "in place (LiveFigure)" in table
+    assert "full redraw / in place: " in table

@@ -192,12 +192,12 @@ def stored_figures(path):
 
 def shown_q(page):
     """The quaternion notebook 05 shows, as numbers, and the text it was read from."""
-    text = page.locator(".widget-output").inner_text()
+    text = page.locator(".quatlib-live-summary").inner_text()
     return np.array([float(x) for x in Q_LINE.search(text).group(1).split(",")]), text
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs_in_the_browser(page, lab, path):
+def test_notebook_runs_in_the_browser(page, lab, path, record_property):
     base, token = lab
     SCREENSHOTS.mkdir(exist_ok=True)
     try:
@@ -217,61 +217,191 @@ def test_notebook_runs_in_the_browser(page, lab, path):
     assert all(w > 0 for w in widths), f"{path.name}: figures that did not render: {widths}"
 
     if path.name.startswith("05_"):
-        check_the_angle_slider(page, path)
-        check_the_slideshow(page, path)
+        check_the_live_demo(page, path)
+        measure_the_live_demo(page, "JupyterLab", record_property)
+        rise = open_the_slideshow(page)
+        try:
+            check_the_live_demo_in_the_slideshow(rise, path)
+            measure_the_live_demo(rise, "the slideshow", record_property)
+            check_the_demo_deck_fits(rise, path)
+        finally:
+            rise.close()
 
 
-def check_the_angle_slider(page, path):
-    """Three presses of → on the angle slider: the angle and the quaternion shown follow."""
-    assert page.locator(".widget-output .jp-RenderedImage img").count() == 1
-    q_before, text_before = shown_q(page)
-    slider = page.locator(".widget-slider", has=page.locator("label", has_text="angle θ"))
-    readout = slider.locator(".widget-readout")
-    degrees_before = float(readout.inner_text())
-    slider.locator(".noUi-handle").focus()
-    for _ in range(3):
-        page.keyboard.press("ArrowRight")
-    degrees = float(readout.inner_text())
-    page.wait_for_function("text => document.querySelector('.widget-output').innerText"
-                           ".startsWith(text)", arg=f"{degrees:g}° about", timeout=30_000)
-    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']")
-    page.wait_for_selector(".widget-output .jp-RenderedImage img")
-    q_after, text_after = shown_q(page)
-    slider.scroll_into_view_if_needed()
-    page.screenshot(path=SCREENSHOTS / f"{path.stem}-slider.png")
+# --- notebook 05, the live demo -----------------------------------------------------------
 
-    assert degrees == pytest.approx(degrees_before + 0.03)
-    assert not np.allclose(q_after, q_before, rtol=0, atol=1e-6)
-    a, e = np.radians(165), np.radians(-32)            # the sliders' axis, as notebook 05 sets it
+DEMO_AXIS = (165, -32)
+"""The sliders' azimuth and elevation, as notebook 05 sets them."""
+
+LATENCY_CHANGES = 20
+LATENCY_GOAL_MS = (150, 300)
+"""The goal for a slider change to the updated figure in the browser: median, 95th percentile."""
+LATENCY_BOUND_MS = 1000
+"""What the test asserts, 95th percentile: only a broken in-place update (a full redraw, a
+figure sent twice) is this slow; the goal is judged from the printed measurement."""
+
+WATCH_THE_FIGURE = """() => {      // times each key press to the next new figure painted
+    const watch = window.quatlibWatch = {pressed: null, times: []};
+    window.addEventListener('keydown', () => { watch.pressed = performance.now(); }, true);
+    document.addEventListener('load', event => {        // each figure is a new <img>
+        if (!event.target.matches('img.quatlib-live-figure') || watch.pressed === null) return;
+        const pressed = watch.pressed;
+        watch.pressed = null;
+        requestAnimationFrame(() => watch.times.push(performance.now() - pressed));
+    }, true);
+}"""
+
+
+def angle_slider(page):
+    return page.locator(".widget-slider", has=page.locator("label", has_text="angle θ"))
+
+
+def expected_q(degrees):
+    a, e = np.radians(DEMO_AXIS)
     axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
-    expected = ql.demo_state(axis=axis, angle=np.radians(degrees))["q"]
-    np.testing.assert_allclose(q_after, expected, rtol=0, atol=5e-7)
+    return ql.demo_state(axis=axis, angle=np.radians(degrees))["q"]
 
 
-def check_the_slideshow(page, path):
-    """The demo in the RISE slideshow: its widgets render (not as text, rise#119), and
-    dragging the angle slider there updates the output too."""
+def press_and_follow(page, presses, key="ArrowRight"):
+    """Focus the angle slider, press ``key`` that many times; wait until the figure and the
+    text show the new angle. Returns (angle before, after)."""
+    slider = angle_slider(page)
+    readout = slider.locator(".widget-readout")
+    before = float(readout.inner_text())
+    src = page.locator("img.quatlib-live-figure").get_attribute("src")
+    slider.locator(".noUi-handle").focus()
+    for _ in range(presses):
+        page.keyboard.press(key)
+    after = float(readout.inner_text())
+    assert after != before, f"{presses} presses of {key} left the angle at {before}"
+    page.wait_for_function("text => document.querySelector('.quatlib-live-summary')"
+                           ".innerText.startsWith(text)", arg=f"{after:g}° about", timeout=30_000)
+    page.wait_for_function("src => { const img = document.querySelector('img.quatlib-live-figure');"
+                           " return img.src !== src && img.complete && img.naturalWidth > 0; }",
+                           arg=src, timeout=30_000)
+    return before, after
+
+
+def check_the_live_demo(page, path):
+    """In JupyterLab: the demo shows its figure, with alt text; three presses of → on the
+    focused angle slider move it by 0.03°, and the quaternion and the figure follow."""
+    figure = page.locator("img.quatlib-live-figure")
+    assert figure.count() == 1
+    assert figure.get_attribute("alt").startswith("Bar chart of the four E-42 terms")
+    q_before, _ = shown_q(page)
+    before, after = press_and_follow(page, 3)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']")
+    q_after, text = shown_q(page)
+    angle_slider(page).scroll_into_view_if_needed()
+    page.screenshot(path=SCREENSHOTS / f"{path.stem}-slider.png")
+    assert after == pytest.approx(before + 0.03)
+    assert not np.allclose(q_after, q_before, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(q_after, expected_q(after), rtol=0, atol=5e-7)
+    assert f"{after:g}°" in figure.get_attribute("alt")
+
+
+def measure_the_live_demo(page, where, record_property):
+    """20 presses of → on the focused angle slider, each timed in the page from the key
+    press to the new figure loaded and painted; prints and records median and 95th percentile."""
+    slider = angle_slider(page)
+    slider.locator(".noUi-handle").focus()
+    page.evaluate(WATCH_THE_FIGURE)
+    for n in range(1, LATENCY_CHANGES + 1):
+        page.keyboard.press("ArrowRight")
+        page.wait_for_function("n => window.quatlibWatch.times.length >= n", arg=n,
+                               timeout=30_000)
+    times = np.array(page.evaluate("() => window.quatlibWatch.times"))
+    median, p95 = np.median(times), np.percentile(times, 95)
+    goal = "met" if median <= LATENCY_GOAL_MS[0] and p95 <= LATENCY_GOAL_MS[1] else "NOT met"
+    line = (f"slider change to new figure in {where}, {len(times)} changes: median "
+            f"{median:.0f} ms, 95th percentile {p95:.0f} ms (goal {LATENCY_GOAL_MS[0]} and "
+            f"{LATENCY_GOAL_MS[1]} ms: {goal}; load average {os.getloadavg()[0]:.2f})")
+    print(line)
+    record_property(f"measured: demo latency in {where}", line)
+    assert p95 < LATENCY_BOUND_MS, line
+
+
+def open_the_slideshow(page):
+    """The RISE slideshow of the open notebook, in a page of its own at 1280 × 720."""
     with page.context.expect_page() as opened:            # it saves the notebook, then opens
         page.evaluate("() => { window.jupyterapp.commands.execute('RISE:slideshow'); }")
     rise = opened.value
+    rise.set_viewport_size({"width": 1280, "height": 720})
     rise.wait_for_selector(".reveal .slides", timeout=RUN_TIMEOUT_MS)
-    slider = rise.locator(".widget-slider", has=rise.locator("label", has_text="angle θ"))
-    slider.wait_for(timeout=60_000)
-    assert rise.locator(".jp-OutputArea-output", has_text="VBox(children").count() == 0
-    readout = slider.locator(".widget-readout")
-    degrees_before = float(readout.inner_text())
-    box = slider.locator(".noUi-handle").bounding_box()
-    rise.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-    rise.mouse.down()
-    rise.mouse.move(box["x"] + box["width"] / 2 + 40, box["y"] + box["height"] / 2, steps=5)
-    rise.mouse.up()
-    degrees = float(readout.inner_text())
-    assert degrees > degrees_before
-    rise.wait_for_function("text => [...document.querySelectorAll('.widget-output')]"
-                           ".some(o => o.innerText.startsWith(text))",
-                           arg=f"{degrees:g}° about", timeout=30_000)
-    rise.wait_for_function("() => [...document.querySelectorAll('.widget-output img')]"
-                           ".some(img => img.complete && img.naturalWidth > 0)", timeout=30_000)
-    rise.wait_for_timeout(1000)                 # let the new figure paint, for the screenshot
+    rise.wait_for_function("() => document.querySelector('img.quatlib-live-figure')",
+                           timeout=60_000)
+    [demo] = [at for at in slide_indices(rise) if at[2]]
+    go_to_slide(rise, demo)
+    angle_slider(rise).wait_for(timeout=60_000)
+    return rise
+
+
+PRESENT = """() => [...document.querySelectorAll('.reveal .slides > section')].flatMap((top, h) => {
+    const inner = [...top.querySelectorAll(':scope > section')];
+    return (inner.length ? inner : [top]).map((s, v) => [h, v, s.classList.contains('present')]);
+}).filter(at => at[2]).map(at => at.slice(0, 2))"""
+
+SLIDES = """() => [...document.querySelectorAll('.reveal .slides > section')].flatMap((top, h) => {
+    const inner = [...top.querySelectorAll(':scope > section')];
+    return (inner.length ? inner : [top]).map((s, v) =>
+        [h, v, s.querySelector('img.quatlib-live-figure') !== null]);
+})"""
+
+
+def slide_indices(rise):
+    """[(h, v, whether it is the demo's slide)] of every slide of the deck, in order."""
+    return [tuple(at) for at in rise.evaluate(SLIDES)]
+
+
+def go_to_slide(rise, at):
+    """Show slide ``at`` = (h, v, ...), through the URL (reveal.js is not a global here)."""
+    h, v = at[:2]
+    rise.evaluate(f"() => {{ window.location.hash = '#/{h}/{v}'; }}")
+    rise.wait_for_function("""([h, v]) => {
+        const top = document.querySelectorAll('.reveal .slides > section')[h];
+        const inner = top.querySelectorAll(':scope > section');
+        const s = inner.length ? inner[v] : top;
+        return s.classList.contains('present') && getComputedStyle(s).display !== 'none';
+    }""", arg=[h, v], timeout=10_000)
+    rise.wait_for_timeout(100)
+
+
+def check_the_live_demo_in_the_slideshow(rise, path):
+    """In the slideshow: the widgets render (not as text, rise#119); the focused angle slider
+    takes the arrow keys (three presses of →: 0.03° more, and the deck stays on its slide);
+    the quaternion and the figure follow."""
+    assert rise.locator(".jp-OutputArea-output", has_text="HBox(children").count() == 0
+    slide = rise.evaluate(PRESENT)
+    before, after = press_and_follow(rise, 3)
+    rise.wait_for_timeout(300)                 # a slide change, if any, has started by now
+    assert rise.evaluate(PRESENT) == slide, "the deck moved"
+    assert after == pytest.approx(before + 0.03)
+    q, _ = shown_q(rise)
+    np.testing.assert_allclose(q, expected_q(after), rtol=0, atol=5e-7)
     rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow.png")
-    rise.close()
+
+
+FIT = """() => {
+    const s = document.querySelector('.reveal .slides section.present:not(.stack)');
+    return {text: s.innerText.slice(0, 60), height: [s.scrollHeight, s.clientHeight],
+            width: [s.scrollWidth, s.clientWidth]};
+}"""
+
+
+def check_the_demo_deck_fits(rise, path):
+    """Every slide of the deck, at 1280 × 720, needs no scrolling (its content is no taller
+    or wider than the slide); the demo's slide shows the controls and the figure together."""
+    rise.locator(".reveal").click(position={"x": 5, "y": 5})    # no widget keeps the keys
+    slides, overflowing = slide_indices(rise), []
+    for at in slides:
+        go_to_slide(rise, at)
+        fit = rise.evaluate(FIT)
+        if fit["height"][0] > fit["height"][1] or fit["width"][0] > fit["width"][1]:
+            overflowing.append(fit)
+        if at[2]:                                  # the demo: controls and figure in view
+            rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow-demo.png")
+            for selector in (".widget-dropdown", ".widget-slider", "img.quatlib-live-figure"):
+                box = rise.locator(selector).first.bounding_box()
+                assert box["y"] >= 0 and box["y"] + box["height"] <= 720, (selector, box)
+    assert len(slides) >= 5
+    assert not overflowing, f"slides that do not fit 1280 × 720: {overflowing}"

@@ -1,6 +1,8 @@
 """The live demo's logic (quatlib.demo): what notebook 05 shows is what E.2.3 computes."""
 
-import matplotlib.pyplot as plt
+import base64
+import html
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -128,37 +130,112 @@ def test_bad_input_says_what_was_expected_and_what_came(kwargs, parts):
         ql.demo_state(**kwargs)
 
 
-@pytest.fixture
-def shown(monkeypatch):
-    """The figures live_view passes to plt.show, collected instead of shown."""
-    figures = []
-    monkeypatch.setattr(plt, "show", lambda: figures.append(plt.gcf()))
-    yield figures
-    plt.close("all")
+def slider_state(degrees, printed=False):
+    return ql.live_state(azimuth=165, elevation=-32, degrees=degrees, printed=printed)
 
 
-def test_live_view_prints_both_quaternions_and_draws_the_pivot_highlighted(shown, capsys):
-    ql.live_view(azimuth=165, elevation=-32, degrees=179.99, printed=True)
-    text = capsys.readouterr().out
+def test_live_state_prints_both_quaternions_of_demo_state():
+    state = slider_state(179.99, printed=True)
     a, e = np.radians(165), np.radians(-32)
     axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
-    state = ql.demo_state(axis=axis, angle=np.radians(179.99), digits=8)
-    assert "q by E.2.3 (pivot q_i): (" + ", ".join(f"{x:+.6f}" for x in state["q"]) + ")" in text
-    assert f"off from E.2.3 by {state['q_s_error']:.1e}" in text
-    [fig] = shown
-    bars = fig.axes[0].patches
-    assert_allclose([bar.get_height() for bar in bars], state["terms"])
-    assert bars[state["pivot"]].get_linewidth() > 0
-    assert sum(bar.get_linewidth() > 0 for bar in bars) == 1
+    expected = ql.demo_state(axis=axis, angle=np.radians(179.99), digits=8)
+    assert_array_equal(state["q"], expected["q"])
+    assert state["title"] == "179.99° about (-0.819, 0.219, -0.530)"
+    text = "\n".join(state["summary"])
+    assert "q by E.2.3 (pivot q_i): (" + ", ".join(f"{x:+.6f}" for x in expected["q"]) + ")" in text
+    assert f"off from E.2.3 by {expected['q_s_error']:.1e}" in text
 
 
-def test_live_view_of_a_half_turn_shows_the_failure(shown, capsys):
-    ql.live_view(name="edge half-turn 180° about +x+y")
-    assert "q by always q_s:       fails  (pivot=0 forces q_s" in capsys.readouterr().out
-    assert len(shown) == 1
+def test_live_state_of_a_half_turn_shows_the_failure():
+    state = ql.live_state(name="edge half-turn 180° about +x+y")
+    assert_array_equal(state["M"], CUBE[NAMES.index("edge half-turn 180° about +x+y")])
+    assert state["summary"][-2] == "q by always q_s:       fails"
+    assert state["verdict"].startswith("pivot=0 forces q_s") and state["q_s"] is None
 
 
-def test_live_view_rejects_an_unknown_name(shown):
+def test_live_state_rejects_an_unknown_name():
     with raises("one of the 24 cube_names()", "got 'half-turn'"):
-        ql.live_view(name="half-turn")
-    assert shown == []
+        ql.live_state(name="half-turn")
+
+
+def bar_styles(live):
+    return [(bar.get_height(), bar.get_linewidth(), bar.get_hatch(), bar.get_alpha())
+            for bar in live.bars]
+
+
+def test_live_figure_updates_in_place_as_a_fresh_one_draws():
+    """The same artists (no new axes, no new bars) move to each state; the picture is the one
+    a fresh figure draws for that state, pixel for pixel."""
+    live, states = ql.LiveFigure(), [slider_state(d) for d in (53.65, 100, 180)]
+    live.update(states[0])
+    axes, bars, arrows = list(live.figure.axes), list(live.bars), list(live.arrows)
+    for state in states[1:] + [ql.live_state("third-turn +120° about +x+y+z")]:
+        live.update(state)
+        fresh = ql.LiveFigure()
+        fresh.update(state)
+        assert live.png() == fresh.png()
+        assert bar_styles(live) == bar_styles(fresh)
+    assert live.figure.axes == axes and list(live.bars) == bars and list(live.arrows) == arrows
+
+
+def test_live_figure_highlights_the_pivot_and_draws_the_rotated_axes():
+    live, state = ql.LiveFigure(), slider_state(179.99)
+    live.update(state)
+    assert_allclose([bar.get_height() for bar in live.bars], state["terms"])
+    widths = [bar.get_linewidth() for bar in live.bars]
+    assert widths[state["pivot"]] > 0 and sum(w > 0 for w in widths) == 1
+    for j, arrow in enumerate(live.arrows):                # from 0 to the image of each axis
+        x, y, z = arrow.get_data_3d()
+        assert_allclose([x[1], y[1], z[1]], state["M"][:, j], rtol=0, atol=EPS)
+        assert_allclose([x[0], y[0], z[0]], 0, atol=0)
+    assert live.alt == ("Bar chart of the four E-42 terms, the pivot q_i highlighted, beside "
+                        "where the rotation (179.99° about (-0.819, 0.219, -0.530)) sends the "
+                        "axes X, Y, Z.")
+
+
+def test_live_figure_ties_are_hatched_and_the_identity_has_no_axis_line():
+    live = ql.LiveFigure()
+    live.update(ql.live_state("third-turn +120° about +x+y+z"))        # all four tie at 1
+    assert [bar.get_hatch() for bar in live.bars] == [None, "///", "///", "///"]
+    assert live._axis_line.get_visible()
+    live.update(ql.live_state("identity"))
+    assert not live._axis_line.get_visible()
+    assert [bar.get_hatch() for bar in live.bars] == [None] * 4
+
+
+def test_live_figure_png_and_img():
+    live = ql.LiveFigure()
+    with raises("update(state) to have drawn the figure first"):
+        live.png()
+    live.update(slider_state(53.65))
+    png = live.png()
+    assert png.startswith(b"\x89PNG") and 5_000 < len(png) < 100_000
+    img = live.img()
+    assert img.startswith('<img class="quatlib-live-figure" width="540" height="330" alt="Bar chart')
+    assert base64.b64encode(png).decode() in img
+    with raises("the state of one rotation", "got shapes (24, 3, 3)"):
+        live.update({"M": CUBE, "terms": np.ones(4)})
+
+
+def test_live_demo_follows_its_controls():
+    """The widgets, without a browser: moving the angle control redraws the figure in place
+    and rewrites the text, from live_state."""
+    widgets = pytest.importorskip("ipywidgets")
+    controls = dict(name=widgets.Dropdown(options=[ql.demo.SLIDERS, *NAMES]),
+                    azimuth=widgets.FloatSlider(165, min=-180, max=180),
+                    elevation=widgets.FloatSlider(-32, min=-90, max=90),
+                    degrees=widgets.FloatSlider(53.65, min=0, max=360, step=0.01),
+                    printed=widgets.ToggleButtons(options=[("computed", False), ("printed", True)]))
+    box = ql.live_demo(**controls)
+    live = box.live
+    image, summary, steps = (w for w in box.children[0].children[-1:] + box.children[1].children[:2])
+    first = image.value
+    controls["degrees"].value = 179.99
+    state = slider_state(179.99)
+    assert image.value != first and image.value == live.img()
+    assert (summary.value, steps.value) == ql.demo.live_html(state)
+    assert html.escape(state["summary"][-3]) in summary.value
+    controls["name"].value = "edge half-turn 180° about +x+y"
+    assert "fails" in summary.value and "cannot divide by q_s" in steps.value
+    with raises("expected printed to be an ipywidgets control", "got True"):
+        ql.live_demo(**{**controls, "printed": True})
