@@ -279,7 +279,7 @@ class LiveFigure:
                         for r in range(4)]
         ax.set(xticks=range(4), xticklabels=TERM_LABELS, ylim=(0, 4.6), yticks=range(5))
         ax.set_title(" ", fontsize="medium")
-        self._axes3d = ax3 = fig.add_axes((0.5, 0.0, 0.5, 1.0), projection="3d")
+        ax3 = fig.add_axes((0.5, 0.0, 0.5, 1.0), projection="3d")
         e, a = np.radians(self.VIEW)
         self._toward = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
         for j in range(3):
@@ -303,7 +303,10 @@ class LiveFigure:
     def update(self, state):
         """Show ``state`` (from `live_state`, or `demo_state` with a ``title``): move the
         artists to it and draw them over the background, which is drawn on the first call."""
-        M, terms = np.asarray(state["M"], dtype=float), np.asarray(state["terms"], dtype=float)
+        if not isinstance(state, dict) or not {"M", "terms"} <= state.keys():
+            raise ValueError(f"expected a state from live_state or demo_state (a dict with M "
+                             f"and terms); got {_shown(state)}")
+        M, terms = _as_rotation(state["M"], TOL), np.asarray(state["terms"], dtype=float)
         if M.shape != (3, 3) or terms.shape != (4,):
             raise ValueError(f"expected the state of one rotation (M of shape (3, 3), four "
                              f"terms); got shapes {M.shape} and {terms.shape}")
@@ -313,7 +316,7 @@ class LiveFigure:
             label.set_position((r, terms[r]))
             label.set_text(f"{terms[r]:.3g}")
         self._bars_ax.set_title(f"E-42 terms: the pivot is ${pivot}$", fontsize="medium")
-        axis, angle = to_axis_angle(from_matrix(M, check=False))
+        axis, angle = to_axis_angle(from_matrix(M, check=False))    # M is checked above
         self._axis_line.set_visible(angle > 0)
         self._axis_line.set_data_3d(*np.stack([-1.2 * axis, 1.2 * axis]).T)
         for j, (arrow, name) in enumerate(zip(self.arrows, self._names)):
@@ -398,7 +401,7 @@ and stops the key at the page's body, after the control has taken it, so that re
 never sees it. Click outside the controls to give the keys back to the deck."""
 
 
-def live_demo(name, azimuth, elevation, degrees, printed, *, figure=None):
+def live_demo(name, azimuth, elevation, degrees, printed):
     """Notebook 05's live demo: the given ipywidgets controls, wired to the text and the figure.
 
     Parameters
@@ -406,8 +409,6 @@ def live_demo(name, azimuth, elevation, degrees, printed, *, figure=None):
     name, azimuth, elevation, degrees, printed : ipywidgets widgets
         The controls, whose ``value`` are `live_state`'s arguments: a Dropdown of `SLIDERS`
         and `quatlib.cube_names`, three FloatSliders and a toggle.
-    figure : LiveFigure, optional
-        The figure to draw on (a new one by default).
 
     Returns
     -------
@@ -418,6 +419,7 @@ def live_demo(name, azimuth, elevation, degrees, printed, *, figure=None):
         alt text), to an HTML widget. Its ``live`` attribute is the `LiveFigure`.
     """
     import ipywidgets as widgets                # only here: importing quatlib stays fast
+    from IPython.display import HTML
 
     controls = {"name": name, "azimuth": azimuth, "elevation": elevation, "degrees": degrees,
                 "printed": printed}
@@ -425,13 +427,9 @@ def live_demo(name, azimuth, elevation, degrees, printed, *, figure=None):
         if not isinstance(control, widgets.ValueWidget):
             raise ValueError(f"expected {what} to be an ipywidgets control with a value; "
                              f"got {_shown(control)}")
-    if figure is None:
-        figure = LiveFigure()
-    elif not isinstance(figure, LiveFigure):
-        raise ValueError(f"expected figure=None or a LiveFigure; got {_shown(figure)}")
+    figure = LiveFigure()
     summary, steps, image = widgets.HTML(), widgets.HTML(), widgets.HTML()
     keys = widgets.Output(layout={"height": "0px", "overflow": "hidden"})
-    from IPython.display import HTML
     keys.append_display_data(HTML(KEYS_TO_WIDGETS))
     for widget in (summary, steps):
         widget.add_class("quatlib-live-text")

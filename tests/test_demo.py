@@ -213,8 +213,18 @@ def test_live_figure_png_and_img():
     img = live.img()
     assert img.startswith('<img class="quatlib-live-figure" width="540" height="330" alt="Bar chart')
     assert base64.b64encode(png).decode() in img
-    with raises("the state of one rotation", "got shapes (24, 3, 3)"):
-        live.update({"M": CUBE, "terms": np.ones(4)})
+
+
+
+@pytest.mark.parametrize("state, parts", [
+    ({"M": CUBE, "terms": np.ones((24, 4))}, ["the state of one rotation", "got shapes (24, 3, 3)"]),
+    ({"M": 2 * EXAMPLE_1, "terms": np.ones(4)}, ["expected a rotation matrix"]),
+    ({"M": EXAMPLE_1}, ["a dict with M and terms", "got {'M': array"]),
+    (EXAMPLE_1, ["a state from live_state or demo_state", "got array("]),
+], ids=["a stack", "not a rotation", "no terms", "a bare matrix"])
+def test_live_figure_refuses_what_is_not_the_state_of_one_rotation(state, parts):
+    with raises(*parts):
+        ql.LiveFigure().update(state)
 
 
 def test_live_demo_follows_its_controls():
