@@ -389,6 +389,9 @@ if (!window.quatlibKeysToWidgets) {        // once per page, however often it is
     if (toWidget(event)) event.stopPropagation();
   });
 }
+for (const wait of [300, 1500]) {          // the demo has drawn: let the slideshow lay it out
+  setTimeout(() => window.dispatchEvent(new Event("resize")), wait);
+}
 </script>"""
 """The script that gives the keys of a focused widget to the widget, not to the slideshow.
 
@@ -398,7 +401,12 @@ shortcuts (capturing, before the widget sees the key) and reveal.js (bubbling, a
 such a key pressed on an ipywidgets control, the script marks the control
 ``data-lm-suppress-shortcuts`` for that one key press (JupyterLab then skips its shortcuts),
 and stops the key at the page's body, after the control has taken it, so that reveal.js
-never sees it. Click outside the controls to give the keys back to the deck."""
+never sees it. Click outside the controls to give the keys back to the deck.
+
+It also sends the page a resize event shortly after the demo is shown: reveal.js centres each
+slide when the deck opens, before the widgets have drawn, and lays slides out again only on
+a resize (jupyterlab-rise 0.43.1 watches outputs for that, but not JupyterLab's output areas),
+so that the demo's slide would start too low and be cut off at the bottom."""
 
 
 def live_demo(name, azimuth, elevation, degrees, printed):

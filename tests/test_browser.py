@@ -328,8 +328,8 @@ def open_the_slideshow(page):
     rise = opened.value
     rise.set_viewport_size({"width": 1280, "height": 720})
     rise.wait_for_selector(".reveal .slides", timeout=RUN_TIMEOUT_MS)
-    rise.wait_for_function("() => document.querySelector('img.quatlib-live-figure')",
-                           timeout=60_000)
+    rise.wait_for_function("() => [...document.querySelectorAll('img.quatlib-live-figure')]"
+                           ".some(img => img.complete && img.naturalWidth > 0)", timeout=60_000)
     [demo] = [at for at in slide_indices(rise) if at[2]]
     go_to_slide(rise, demo)
     angle_slider(rise).wait_for(timeout=60_000)
@@ -363,7 +363,7 @@ def go_to_slide(rise, at):
         const s = inner.length ? inner[v] : top;
         return s.classList.contains('present') && getComputedStyle(s).display !== 'none';
     }""", arg=[h, v], timeout=10_000)
-    rise.wait_for_timeout(100)
+    rise.wait_for_timeout(1000)                        # the slide transition has ended
 
 
 def check_the_live_demo_in_the_slideshow(rise, path):
@@ -379,6 +379,14 @@ def check_the_live_demo_in_the_slideshow(rise, path):
     q, _ = shown_q(rise)
     np.testing.assert_allclose(q, expected_q(after), rtol=0, atol=5e-7)
     rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow.png")
+    in_view(rise)
+
+
+def in_view(rise):
+    """The demo's controls and figure are within the 1280 × 720 page."""
+    for selector in (".widget-dropdown", ".widget-slider", "img.quatlib-live-figure"):
+        box = rise.locator(selector).first.bounding_box()
+        assert box["y"] >= 0 and box["y"] + box["height"] <= 720, (selector, box)
 
 
 FIT = """() => {
@@ -391,7 +399,6 @@ FIT = """() => {
 def check_the_demo_deck_fits(rise, path):
     """Every slide of the deck, at 1280 × 720, needs no scrolling (its content is no taller
     or wider than the slide); the demo's slide shows the controls and the figure together."""
-    rise.locator(".reveal").click(position={"x": 5, "y": 5})    # no widget keeps the keys
     slides, overflowing = slide_indices(rise), []
     for at in slides:
         go_to_slide(rise, at)
@@ -400,8 +407,6 @@ def check_the_demo_deck_fits(rise, path):
             overflowing.append(fit)
         if at[2]:                                  # the demo: controls and figure in view
             rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow-demo.png")
-            for selector in (".widget-dropdown", ".widget-slider", "img.quatlib-live-figure"):
-                box = rise.locator(selector).first.bounding_box()
-                assert box["y"] >= 0 and box["y"] + box["height"] <= 720, (selector, box)
+            in_view(rise)
     assert len(slides) >= 5
     assert not overflowing, f"slides that do not fit 1280 × 720: {overflowing}"
