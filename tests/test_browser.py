@@ -1,5 +1,7 @@
 """Every notebook in JupyterLab, in a real browser: it runs, shows no error, draws its figures;
-and in notebook 05, moving the angle slider changes the quaternion shown.
+and in notebook 05, the arrow keys on the angle slider change the quaternion and the figure
+shown, in JupyterLab and in the RISE slideshow (where the deck stays on its slide and every
+slide fits 1280 × 720), and 20 slider steps are timed from the key press to the new figure.
 
 JupyterLab serves a temporary copy of notebooks/ (running cells and autosaving there leave the
 committed notebooks alone) on 127.0.0.1, a free port, with a random token. It is loaded once,
@@ -331,7 +333,7 @@ def open_the_slideshow(page):
     rise.wait_for_function("() => [...document.querySelectorAll('img.quatlib-live-figure')]"
                            ".some(img => img.complete && img.naturalWidth > 0)", timeout=60_000)
     [demo] = [at for at in slide_indices(rise) if at[2]]
-    go_to_slide(rise, demo)
+    go_to_slide(rise, demo, settle_ms=1000)
     angle_slider(rise).wait_for(timeout=60_000)
     return rise
 
@@ -353,8 +355,10 @@ def slide_indices(rise):
     return [tuple(at) for at in rise.evaluate(SLIDES)]
 
 
-def go_to_slide(rise, at):
-    """Show slide ``at`` = (h, v, ...), through the URL (reveal.js is not a global here)."""
+def go_to_slide(rise, at, settle_ms=100):
+    """Show slide ``at`` = (h, v, ...), through the URL (reveal.js is not a global here), and
+    wait ``settle_ms`` more (the slide transition takes about 1 s; sizes do not depend on it,
+    positions on the page do)."""
     h, v = at[:2]
     rise.evaluate(f"() => {{ window.location.hash = '#/{h}/{v}'; }}")
     rise.wait_for_function("""([h, v]) => {
@@ -363,7 +367,7 @@ def go_to_slide(rise, at):
         const s = inner.length ? inner[v] : top;
         return s.classList.contains('present') && getComputedStyle(s).display !== 'none';
     }""", arg=[h, v], timeout=10_000)
-    rise.wait_for_timeout(1000)                        # the slide transition has ended
+    rise.wait_for_timeout(settle_ms)
 
 
 def check_the_live_demo_in_the_slideshow(rise, path):
@@ -401,7 +405,7 @@ def check_the_demo_deck_fits(rise, path):
     or wider than the slide); the demo's slide shows the controls and the figure together."""
     slides, overflowing = slide_indices(rise), []
     for at in slides:
-        go_to_slide(rise, at)
+        go_to_slide(rise, at, settle_ms=1000 if at[2] else 100)
         fit = rise.evaluate(FIT)
         if fit["height"][0] > fit["height"][1] or fit["width"][0] > fit["width"][1]:
             overflowing.append(fit)
