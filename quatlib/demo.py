@@ -401,7 +401,7 @@ shortcuts (capturing, before the widget sees the key) and reveal.js (bubbling, a
 such a key pressed on an ipywidgets control, the script marks the control
 ``data-lm-suppress-shortcuts`` for that one key press (JupyterLab then skips its shortcuts),
 and stops the key at the page's body, after the control has taken it, so that reveal.js
-never sees it. Click outside the controls to give the keys back to the deck.
+never sees it. The deck's › button (bottom right) still moves on.
 
 It also sends the page a resize event shortly after the demo is shown: reveal.js centres each
 slide when the deck opens, before the widgets have drawn, and lays slides out again only on

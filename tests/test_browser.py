@@ -384,6 +384,10 @@ def check_the_live_demo_in_the_slideshow(rise, path):
     np.testing.assert_allclose(q, expected_q(after), rtol=0, atol=5e-7)
     rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow.png")
     in_view(rise)
+    rise.locator(".reveal .controls .navigate-right").click()   # the deck's › button moves on
+    rise.wait_for_function(f"() => JSON.stringify(({PRESENT})()) !== '{json.dumps(slide)}'",
+                           timeout=10_000)
+    assert float(angle_slider(rise).locator(".widget-readout").inner_text()) == after
 
 
 def in_view(rise):
