@@ -9,11 +9,6 @@ import pytest
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 
-NOT_YET_CONVERTED = {"05_live_demo.ipynb"}
-"""Notebook 05 (the live demo) gets its figures' alt text in its own rework; remove this
-exclusion when that lands."""
-
-
 def figures(nb):
     """(cell number, output metadata) of every image/png output of ``nb``."""
     for n, cell in enumerate(nb.cells):
@@ -33,8 +28,7 @@ def missing_alt(nb):
     return bad
 
 
-@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if p.name not in NOT_YET_CONVERTED],
-                         ids=lambda p: p.name)
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_every_figure_has_one_sentence_of_alt_text(path):
     nb = nbformat.read(path, as_version=4)
     found = list(figures(nb))
