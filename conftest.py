@@ -6,27 +6,27 @@ import pytest
 
 def pytest_collection_modifyitems(items):
     """Under pytest-xdist (``-n 2 --dist loadgroup``): the cells of one notebook run in one
-    kernel, so each notebook is one group; the browser tests share one JupyterLab, the
-    student-edition and grading tests share one grading run, and the handouts tests one build
-    of the handouts, so each of those is a group too. Everything else is spread test by test.
+    kernel, so each notebook is one group; the browser tests share one JupyterLab, so they are
+    a group too. The student-edition and grading tests share one grading run, and the handouts
+    tests one build of the handouts: the two are one group, "editions", so that the second
+    long job is never queued behind the browser tests on the same worker. Everything else is
+    spread test by test.
 
-    The longest groups go first (browser, grading, handouts, then the notebooks), so that the
-    short tests fill the gaps at the end instead of one long group starting last."""
-    first = {"browser": 0, "grading": 1, "handouts": 2}
+    The longest groups go first (browser, editions, then the notebooks), so that the short
+    tests fill the gaps at the end instead of one long group starting last."""
+    first = {"browser": 0, "editions": 1}
     for item in items:
         path = item.path
         if path.suffix == ".ipynb":
             group = path.name
         elif path.name == "test_browser.py":
             group = "browser"
-        elif path.name == "test_handouts.py":
-            group = "handouts"
-        elif path.name in ("test_grade.py", "test_student_edition.py"):
-            group = "grading"
+        elif path.name in ("test_grade.py", "test_student_edition.py", "test_handouts.py"):
+            group = "editions"
         else:
             continue
         item.add_marker(pytest.mark.xdist_group(group))
-    items.sort(key=lambda item: first.get(_group(item), 3 if item.path.suffix == ".ipynb" else 4))
+    items.sort(key=lambda item: first.get(_group(item), 2 if item.path.suffix == ".ipynb" else 3))
 
 
 def _group(item):

@@ -252,24 +252,32 @@ def test_notebook_runs_in_the_browser(page, lab, path, record_property):
     widths = images.evaluate_all("images => images.map(img => img.naturalWidth)")
     assert all(w > 0 for w in widths), f"{path.name}: figures that did not render: {widths}"
 
-    if path.name.startswith("05_"):
+    live = path.name.startswith("05_")
+    if live:
         check_the_live_demo(page, path)
         measure_the_live_demo(page, "JupyterLab", record_property)
-        slideshow_errors = []
-        rise = open_slideshow(page, path.name, slideshow_errors)
-        try:
+    stop()                             # the slideshow shares the kernel: "Comm not found" here
+    assert errors == [], f"{path.name}: the JupyterLab page logs errors:\n" + "\n".join(errors)
+
+    slideshow_errors = []              # the deck, as a lecturer shows it: run, then presented
+    rise = open_slideshow(page, path.name, slideshow_errors)
+    try:
+        if live:
             rise.wait_for_function("() => [...document.querySelectorAll('img.quatlib-live-figure')]"
                                    ".some(img => img.complete && img.naturalWidth > 0)",
                                    timeout=60_000)
-            check_the_deck_fits(rise, path)                     # with its live widgets
+        check_the_deck_fits(rise, path)
+        rise.screenshot(path=SCREENSHOTS / f"{path.stem}-deck-last.png")
+        if live:
             check_the_live_demo_in_the_slideshow(rise, path)
             measure_the_live_demo(rise, "the slideshow", record_property)
-        finally:
-            rise.close()
-        assert slideshow_errors == [], (f"{path.name}: the slideshow page logs errors:\n"
-                                        + "\n".join(slideshow_errors))
-    stop()
-    assert errors == [], f"{path.name}: the JupyterLab page logs errors:\n" + "\n".join(errors)
+        seen = len(slideshow_errors)   # the speaker view loads the deck twice more, in frames
+        if path.name == SPEAKER_VIEW_DECK:
+            check_the_speaker_view(rise, path)
+    finally:
+        rise.close()
+    assert slideshow_errors[:seen] == [], (f"{path.name}: the slideshow page logs errors:\n"
+                                           + "\n".join(slideshow_errors))
 
 
 # --- notebook 05, the live demo -----------------------------------------------------------
@@ -535,11 +543,6 @@ def go_to(rise, h, v):
         arg=[h, v])
 
 
-LIVE_DECK = "05_live_demo.ipynb"
-"""The deck measured in test_notebook_runs_in_the_browser, once run, with its live widgets (with
-stored outputs only, its demo slide would hold no demo)."""
-
-
 def check_the_deck_fits(rise, path):
     """The open deck at 1280×720, slide by slide: no slide taller or wider than the screen and
     nothing in it with a scroll bar of its own (collect all, then fail once)."""
@@ -553,27 +556,3 @@ def check_the_deck_fits(rise, path):
                            + "; ".join(problems))
     assert too_big == [], f"{path.name} at 1280×720, {len(too_big)} of {len(found)} slides do not " \
         "fit:\n" + "\n".join(too_big)
-
-
-DECKS = [p for p in NOTEBOOKS if p.name != LIVE_DECK]
-
-
-@pytest.mark.parametrize("path", DECKS, ids=[p.name for p in DECKS])
-def test_every_slide_fits_a_projector(page, path):
-    """The deck at 1280×720, with its stored outputs, fits slide by slide, and no error shows
-    on the slideshow page."""
-    page.evaluate("name => window.jupyterapp.commands.execute('docmanager:open', {path: name})",
-                  path.name)
-    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
-                           timeout=RUN_TIMEOUT_MS)
-    errors = []
-    rise = open_slideshow(page, path.name, errors)
-    try:
-        check_the_deck_fits(rise, path)
-        rise.screenshot(path=SCREENSHOTS / f"{path.stem}-deck-last.png")
-        seen = len(errors)              # the speaker view loads the deck twice more, in frames
-        if path.name == SPEAKER_VIEW_DECK:
-            check_the_speaker_view(rise, path)
-    finally:
-        rise.close()
-    assert errors[:seen] == [], f"{path.name}: the slideshow page logs errors:\n" + "\n".join(errors)
