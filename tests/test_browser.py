@@ -533,14 +533,23 @@ def check_the_speaker_view(rise, path):
         view.close()
 
 
-def go_to(rise, h, v):
-    """Show slide (h, v), by reveal.js's postMessage API, and wait for it to be shown."""
-    rise.evaluate("([h, v]) => window.postMessage(JSON.stringify({method: 'slide', args: [h, v]}), '*')",
-                  [h, v])
-    rise.wait_for_function(
-        """([h, v]) => document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})`)
-                       .querySelectorAll(':scope > section')[v].classList.contains('present')""",
-        arg=[h, v])
+def go_to(rise, h, v, timeout=60):
+    """Show slide (h, v), by reveal.js's postMessage API, and wait for it to be shown; asked
+    again every 5 s (a speaker view that is still connecting may move the deck back)."""
+    from playwright.sync_api import TimeoutError as Timeout
+
+    deadline = time.monotonic() + timeout
+    while True:
+        rise.evaluate("([h, v]) => window.postMessage(JSON.stringify({method: 'slide', "
+                      "args: [h, v]}), '*')", [h, v])
+        try:
+            rise.wait_for_function(
+                """([h, v]) => document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})`)
+                               .querySelectorAll(':scope > section')[v].classList.contains('present')""",
+                arg=[h, v], timeout=5_000)
+            return
+        except Timeout:
+            assert time.monotonic() < deadline, f"slide {h}/{v} was not shown within {timeout} s"
 
 
 def check_the_deck_fits(rise, path):
