@@ -522,7 +522,7 @@ def check_the_speaker_view(rise, path):
         deadline = time.monotonic() + 90
         while True:             # the view shows a slide's notes once it is connected to the deck
             try:
-                view.wait_for_function(shown, arg=notes.strip()[:60], timeout=5_000)
+                view.wait_for_function(shown, arg=notes.strip()[:60], timeout=1_000)
                 break
             except Timeout:     # not connected yet (a busy machine): change slides and back
                 assert time.monotonic() < deadline, "the speaker view never showed the notes"
