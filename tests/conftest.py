@@ -128,8 +128,11 @@ def graded(student, tmp_path_factory):
         nbformat.write(nb, subs / who / name)
 
     shutil.copytree(student / "notebooks", subs / "blank" / "notebooks")
-    for name in edition:
-        write("key", name, nbformat.read(root / "notebooks" / name, as_version=4))
+    for name in edition:                 # every answer right, as a perfect student hands it in
+        nb = read(name)                  # (the instructor edition's own answers: nbval, notebooks/)
+        for e in exercises_of(name):
+            _answer_cell(nb, e).source = f"{', '.join(e.answers)}, = ql.exercises.exercise({e.id!r}).answer()"
+        write("key", name, nb)
     for name, answers in WRONG.items():
         nb = read(name)
         for e in exercises_of(name):

@@ -1,7 +1,7 @@
 """Grading handed-back notebooks (scripts/grade.py), end to end, by the documented command.
 
-The submissions are built from the student edition: a blank one, the instructor edition as an
-answer key (all correct), a wrong answer to every exercise, tampered check cells, an endless
+The submissions are built from the student edition: a blank one, an answer key (every answer
+cell given its exercise's answer, `Exercise.answer`: all correct), a wrong answer to every exercise, tampered check cells, an endless
 loop, a cell that raises, a corrupt notebook, and a folder with no notebooks. One grading run
 judges them all (conftest.py's `graded`).
 """
