@@ -54,9 +54,6 @@ from quatlib.exercises import EXERCISES, exercises_of
 from quatlib.explain import FORMULAS
 from quatlib.relations import COMPONENTS
 
-NOTES = "notes"
-"""The tag of a speaker-notes cell: shown in the instructor pages, never in the student's."""
-
 SIZES = {"": "A4", "-letter": "Letter"}
 """The PDF paper sizes, by the suffix of the file name."""
 
@@ -133,14 +130,6 @@ def static_notebook(nb):
             if "application/vnd.jupyter.widget-view+json" in output.get("data", {}):
                 output.data = nbformat.from_dict({"text/html": WIDGET_NOTE})
                 output.metadata = nbformat.from_dict({})
-    return nb
-
-
-def for_students(nb):
-    """A student-edition notebook as its page shows it: without speaker notes, which are the
-    instructor's (the student edition drops them too; this holds for any edition)."""
-    nb = copy.deepcopy(nb)
-    nb.cells = [c for c in nb.cells if NOTES not in c.metadata.get("tags", [])]
     return nb
 
 
@@ -734,7 +723,7 @@ def build(out, due=None):
         with Browser(tmp / "pages") as browser:
             notebook_pages("instructor", instructor)
             student_edition.build(tmp / "student")
-            students = {name: for_students(read_notebook(tmp / "student" / "notebooks" / name))
+            students = {name: read_notebook(tmp / "student" / "notebooks" / name)
                         for name in sorted(os.listdir(tmp / "student" / "notebooks"))}
             notebook_pages("student", students)
             readme = (tmp / "student" / "README.md").read_text(encoding="utf-8")

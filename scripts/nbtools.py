@@ -17,6 +17,16 @@ import nbformat
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
 
+NOTES = "notes"
+"""The tag of a speaker-notes cell (what to say, what to click, what the class should notice):
+slides.py gives it RISE's slide type "notes", the student edition drops it, the instructor's
+HTML handouts show it."""
+
+
+def is_notes(cell):
+    """Whether ``cell`` is a speaker-notes cell: a markdown cell tagged `NOTES`."""
+    return cell.cell_type == "markdown" and NOTES in cell.metadata.get("tags", [])
+
 
 class UsageError(Exception):
     """Bad arguments or a bad input file: the command says so in one line and exits 2."""

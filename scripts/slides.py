@@ -26,10 +26,7 @@ and each is written atomically.
 """
 
 
-from nbtools import Parser, read_notebook, run, write_notebook
-
-NOTES = "notes"
-"""The tag of a speaker-notes cell (what to say, what to click, what the class should notice)."""
+from nbtools import Parser, is_notes, read_notebook, run, write_notebook
 
 RISE = {"scroll": True, "theme": "white"}
 """The notebook-level RISE settings this sets (they override JupyterLab's RISE settings)."""
@@ -68,11 +65,6 @@ def slide_type(cell, previous=None):
     elif _draws(cell) and _shown_code(previous):
         return "subslide"
     return "skip" if _imports(cell) else "-"
-
-
-def is_notes(cell):
-    """Whether ``cell`` is a speaker-notes cell: a markdown cell tagged ``notes``."""
-    return cell.cell_type == "markdown" and NOTES in cell.metadata.get("tags", [])
 
 
 def slide_types(cells):

@@ -19,13 +19,12 @@ import shutil
 from pathlib import Path
 
 from nbtools import (
-    NOTEBOOKS, ROOT, Parser, read_notebook, refuse_overlap, run, write_atomic,
+    NOTEBOOKS, ROOT, Parser, is_notes, read_notebook, refuse_overlap, run, write_atomic,
     write_notebook,
 )
 from quatlib.exercises import exercises_of
 
 SOLUTION = "solution"
-NOTES = "notes"     # speaker notes (scripts/slides.py gives them RISE's slide type "notes")
 PACKAGE = ("quatlib", "pyproject.toml", "environment.txt")
 """What the student edition copies besides the notebooks, so that they run."""
 
@@ -79,10 +78,6 @@ only if the notebook runs without an error and leaves it in its variable.
 
 def is_solution(cell):
     return SOLUTION in cell.metadata.get("tags", [])
-
-
-def is_notes(cell):
-    return cell.cell_type == "markdown" and NOTES in cell.metadata.get("tags", [])
 
 
 def student_edition(nb):

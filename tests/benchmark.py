@@ -130,7 +130,7 @@ def demo_timings(reps):
     for one slider step of the demo (live_state included on both paths)."""
     live = ql.LiveFigure()
     live.update(ql.live_state(ql.demo.SLIDERS, *DEMO_AXIS, 53.65))     # drawn once
-    paths = {"full redraw": lambda state: full_redraw(state),
+    paths = {"full redraw": full_redraw,
              "in place (LiveFigure)": lambda state: (live.update(state), live.img())}
     seconds = {name: [] for name in paths}
     for k in range(reps):

@@ -21,6 +21,7 @@ import pytest
 from bs4 import BeautifulSoup
 
 import handouts
+import student_edition
 import nbtools
 import quatlib as ql
 from test_student_edition import giveaways_in
@@ -364,7 +365,8 @@ def test_nbconvert_warns_of_a_figure_without_alt_text(caplog):
 
 
 def test_the_student_pages_drop_speaker_notes():
-    nb = handouts.for_students(small_notebook())
+    """The student pages are made from the student edition, which drops them."""
+    nb = student_edition.student_edition(small_notebook())
     assert not any("notes" in c.metadata.get("tags", []) for c in nb.cells)
     assert len(nb.cells) == len(small_notebook().cells) - 1
 
