@@ -53,9 +53,9 @@ array([45.,  0., 30.])
 
 import numpy as np
 
-from .rotation import (
-    TOL, SingularityError, _as_array, _as_rotation, _entries, _items, _stack, _where,
-)
+from .validation import TOL, SingularityError, as_array, as_rotation, entries, items, stack, where
+
+__all__ = ["from_opk", "to_opk", "cos_phi", "opk_symbols", "opk_matrix", "elementary_rotations"]
 
 _TWO_PI = 2 * np.pi
 
@@ -82,7 +82,7 @@ def opk_entries(sin_omega, cos_omega, sin_phi, cos_phi, sin_kappa, cos_kappa):
 def _angles(*angles):
     """ω, φ, κ as float64 arrays of one broadcast shape, or ValueError naming the shapes."""
     names = ("omega (ω)", "phi (φ)", "kappa (κ)")
-    arrays = [_as_array(a, f"{name}, an angle in radians", ()) for a, name in zip(angles, names)]
+    arrays = [as_array(a, f"{name}, an angle in radians", ()) for a, name in zip(angles, names)]
     try:
         return np.broadcast_arrays(*arrays)
     except ValueError:
@@ -124,7 +124,7 @@ def from_opk(omega, phi, kappa):
     (3, 3, 3)
     """
     omega, phi, kappa = _angles(omega, phi, kappa)
-    return _stack(opk_entries(np.sin(omega), np.cos(omega), np.sin(phi), np.cos(phi),
+    return stack(opk_entries(np.sin(omega), np.cos(omega), np.sin(phi), np.cos(phi),
                               np.sin(kappa), np.cos(kappa)))
 
 
@@ -159,7 +159,7 @@ def cos_phi(M, *, tol=TOL):
     >>> cos_phi(from_opk(0.3, np.radians(60), -0.2)).round(15)
     np.float64(0.5)
     """
-    m = _entries(_as_rotation(M, tol))
+    m = entries(as_rotation(M, tol))
     return _cos_phi(m)
 
 
@@ -233,15 +233,15 @@ def to_opk(M, *, tol=TOL, at_lock=None):
     >>> to_opk(M)
     Traceback (most recent call last):
     ...
-    quatlib.rotation.SingularityError: gimbal lock in the input: cos φ <= tol=1e-06, so ω and κ are not separately determined; M has m31 = 1, cos φ = 6.12e-17: only ω + κ is; pass at_lock=κ to choose κ
+    quatlib.SingularityError: gimbal lock in the input: cos φ <= tol=1e-06, so ω and κ are not separately determined; M has m31 = 1, cos φ = 6.12e-17: only ω + κ is; pass at_lock=κ to choose κ
     >>> np.degrees(to_opk(M, at_lock=0)).round(9)
     array([70., 90.,  0.])
     """
-    M = _as_rotation(M, tol)
-    m = _entries(M)
+    M = as_rotation(M, tol)
+    m = entries(M)
     c = _cos_phi(m)
     if at_lock is not None:
-        k = _as_array(at_lock, "at_lock, the angle κ in radians for locked items", ())
+        k = as_array(at_lock, "at_lock, the angle κ in radians for locked items", ())
         try:
             k = np.broadcast_to(k, c.shape)
         except ValueError:
@@ -258,15 +258,63 @@ def to_opk(M, *, tol=TOL, at_lock=None):
     locked = ~(c > tol)
     if locked.any():
         if at_lock is None:
-            items = _items(locked) if locked.ndim else [()]
-            first = "M" if locked.ndim == 0 else f"item {items[0]}"
+            failed = items(locked) if locked.ndim else [()]
+            first = "M" if locked.ndim == 0 else f"item {failed[0]}"
             sign = "+" if s[locked].flat[0] > 0 else "-"
             raise SingularityError(
-                f"gimbal lock {_where(locked)}: cos φ <= tol={tol:g}, so ω and κ are not "
+                f"gimbal lock {where(locked)}: cos φ <= tol={tol:g}, so ω and κ are not "
                 f"separately determined; {first} has m31 = {m[2][0][locked].flat[0]:.9g}, "
                 f"cos φ = {c[locked].flat[0]:.3g}: only ω {sign} κ is; pass at_lock=κ to "
                 "choose κ",
-                items)
+                failed)
         kappa = np.where(locked, k, kappa)
         omega = np.where(locked, combined - s * k, omega)
     return np.stack([_wrap(omega), phi + 0.0, _wrap(kappa)], axis=-1)
+
+
+# --- the same in sympy, exactly ------------------------------------------------------------
+
+def opk_symbols():
+    """The angles ``(ω, φ, κ)`` as real sympy symbols ``omega, phi, kappa``."""
+    import sympy as sp                     # only here: importing quatlib stays fast
+    return sp.symbols("omega phi kappa", real=True)
+
+
+def elementary_rotations(omega=None, phi=None, kappa=None):
+    """The three rotations ``(M_ω, M_φ, M_κ)`` of the Manual of Photogrammetry and Wolf, in
+    sympy; an angle not given is its symbol (`opk_symbols`).
+
+    Each turns the coordinate axes about one of them (x, then the new y, then the newest
+    z); ``M = M_κ M_φ M_ω``.
+
+    Examples
+    --------
+    >>> elementary_rotations()[0]
+    Matrix([
+    [1,           0,          0],
+    [0,  cos(omega), sin(omega)],
+    [0, -sin(omega), cos(omega)]])
+    """
+    import sympy as sp
+    omega, phi, kappa = (a if a is not None else s
+                         for a, s in zip((omega, phi, kappa), opk_symbols()))
+    c, s = sp.cos, sp.sin
+    return (sp.Matrix([[1, 0, 0], [0, c(omega), s(omega)], [0, -s(omega), c(omega)]]),
+            sp.Matrix([[c(phi), 0, -s(phi)], [0, 1, 0], [s(phi), 0, c(phi)]]),
+            sp.Matrix([[c(kappa), s(kappa), 0], [-s(kappa), c(kappa), 0], [0, 0, 1]]))
+
+
+def opk_matrix(omega=None, phi=None, kappa=None):
+    """``M(ω, φ, κ)`` as `from_opk` computes it (`opk_entries`), in sympy; an angle not given
+    is its symbol (`opk_symbols`).
+
+    Examples
+    --------
+    >>> opk_matrix()[2, :]
+    Matrix([[sin(phi), -sin(omega)*cos(phi), cos(omega)*cos(phi)]])
+    """
+    import sympy as sp
+    omega, phi, kappa = (a if a is not None else s
+                         for a, s in zip((omega, phi, kappa), opk_symbols()))
+    s, c = sp.sin, sp.cos
+    return sp.Matrix(opk_entries(s(omega), c(omega), s(phi), c(phi), s(kappa), c(kappa)))

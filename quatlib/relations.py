@@ -2,8 +2,11 @@
 
 Both functions are plain arithmetic, so the same definition works on numbers,
 on numpy arrays (one entry of every matrix in a stack at a time) and on sympy
-symbols. The numeric algorithm, the sympy derivations and the plots all use it.
+symbols. The numeric algorithm, the sympy derivations, the written steps (`FORMULAS`) and
+the plots all use it.
 """
+
+__all__ = ["COMPONENTS", "FORMULAS"]
 
 COMPONENTS = ("q_s", "q_i", "q_j", "q_k")
 """Names of the quaternion components, scalar first."""
@@ -52,3 +55,41 @@ def relation_entries(m):
         (m13 - m31, m21 + m12, 1 - m11 + m22 - m33, m32 + m23),
         (m21 - m12, m13 + m31, m32 + m23, 1 - m11 - m22 + m33),
     )
+
+
+class _Written:
+    """A formula as written, a sum of terms ``(coefficient, (row, column) or None)``: fed to
+    `relation_entries` instead of numbers, ``+`` and ``-`` record it in that function's order."""
+
+    def __init__(self, terms):
+        self.terms = terms
+
+    @staticmethod
+    def _of(x, sign=1):
+        terms = x.terms if isinstance(x, _Written) else ((x, None),)
+        return tuple((sign * c, e) for c, e in terms)
+
+    def __add__(self, other):
+        return _Written(self.terms + self._of(other))
+
+    def __radd__(self, other):
+        return _Written(self._of(other) + self.terms)
+
+    def __sub__(self, other):
+        return _Written(self.terms + self._of(other, -1))
+
+    def __rsub__(self, other):
+        return _Written(self._of(other) + self._of(self, -1))
+
+
+FORMULAS = tuple(tuple(entry.terms for entry in row) for row in relation_entries(
+    [[_Written(((1, (r, c)),)) for c in range(3)] for r in range(3)]))
+"""The entries of ``K = 4 q qᵀ`` as written in E-42 and E-43: ``FORMULAS[p][r]`` is a tuple
+of ``(coefficient, (row, column))`` terms, ``(1, None)`` for the constant 1 (rows and columns
+from 0). ``FORMULAS[0][1]`` is ``m32 - m23``:
+
+>>> FORMULAS[0][1]
+((1, (2, 1)), (-1, (1, 2)))
+>>> FORMULAS[1][1]
+((1, None), (1, (0, 0)), (-1, (1, 1)), (-1, (2, 2)))
+"""

@@ -1,12 +1,12 @@
-"""The relations of E.2.3 in sympy, exactly: R(q) from q v q*, and K = 4 q qᵀ; and M(ω, φ, κ).
+"""The relations of E.2.3 in sympy, exactly: R(q) from q v q*, and K = 4 q qᵀ.
 
-The matrices come from the same definitions (`quatlib.relations`, `quatlib.opk`) as the numeric
-functions, so checking them here checks what `from_matrix` computes.
+The matrices come from the same definitions (`quatlib.relations`) as the numeric functions, so
+checking them here checks what `quatlib.to_matrix` and `quatlib.from_matrix` compute. Used by
+its own name, ``quatlib.symbolic.relation_matrix``.
 """
 
 import sympy as sp
 
-from .opk import opk_entries
 from .relations import relation_entries, rotation_entries
 
 Q = sp.symbols("q_s q_i q_j q_k", real=True)
@@ -80,41 +80,3 @@ def pivot_formulas(p, m=M):
     K = relation_matrix(m)
     return [sp.Eq(Q[p], sp.sqrt(K[p, p]) / 2)] + [
         sp.Eq(Q[r], K[p, r] / (4 * Q[p])) for r in range(4) if r != p]
-
-
-# --- the photogrammetric angles ω, φ, κ (quatlib.opk) ----------------------------------
-
-OPK = sp.symbols("omega phi kappa", real=True)
-"""The angles ω, φ, κ as real symbols."""
-
-
-def elementary_rotations(omega=OPK[0], phi=OPK[1], kappa=OPK[2]):
-    """The three rotations ``(M_ω, M_φ, M_κ)`` of the Manual of Photogrammetry and Wolf.
-
-    Each turns the coordinate axes about one of them (x, then the new y, then the newest
-    z); ``M = M_κ M_φ M_ω``.
-
-    Examples
-    --------
-    >>> elementary_rotations()[0]
-    Matrix([
-    [1,           0,          0],
-    [0,  cos(omega), sin(omega)],
-    [0, -sin(omega), cos(omega)]])
-    """
-    c, s = sp.cos, sp.sin
-    return (sp.Matrix([[1, 0, 0], [0, c(omega), s(omega)], [0, -s(omega), c(omega)]]),
-            sp.Matrix([[c(phi), 0, -s(phi)], [0, 1, 0], [s(phi), 0, c(phi)]]),
-            sp.Matrix([[c(kappa), s(kappa), 0], [-s(kappa), c(kappa), 0], [0, 0, 1]]))
-
-
-def opk_matrix(omega=OPK[0], phi=OPK[1], kappa=OPK[2]):
-    """``M(ω, φ, κ)`` as `quatlib.from_opk` computes it (`quatlib.opk.opk_entries`), in sympy.
-
-    Examples
-    --------
-    >>> opk_matrix()[2, :]
-    Matrix([[sin(phi), -sin(omega)*cos(phi), cos(omega)*cos(phi)]])
-    """
-    s, c = sp.sin, sp.cos
-    return sp.Matrix(opk_entries(s(omega), c(omega), s(phi), c(phi), s(kappa), c(kappa)))

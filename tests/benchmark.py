@@ -27,7 +27,8 @@ import scipy
 from scipy.spatial.transform import Rotation
 
 import quatlib as ql
-from quatlib import precision
+from course import demo, plots
+from course import precision
 
 SEED = 2026
 
@@ -112,13 +113,13 @@ def full_redraw(state):
     pivot = ql.COMPONENTS[state["pivot"]]
     fig = plt.figure(figsize=(12, 7), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=(1.3, 1))
-    bars = ql.plot_pivot_terms(top.add_subplot(1, 2, 1), state["M"])
+    bars = plots.plot_pivot_terms(top.add_subplot(1, 2, 1), state["M"])
     bars.set_title(f"E-42 terms: the largest, {pivot}, is the pivot")
     bars.tick_params(labelsize="medium")
-    ql.plot_triad(top.add_subplot(1, 2, 2, projection="3d"), state["M"], title=state["title"])
+    plots.plot_triad(top.add_subplot(1, 2, 2, projection="3d"), state["M"], title=state["title"])
     left, right = bottom.subplots(1, 2)
-    ql.plot_steps(left, state["steps"], title=f"E.2.3, pivot {pivot}")
-    ql.plot_steps(right, [*state["q_s_steps"], state["verdict"]], title="always q_s")
+    demo.plot_steps(left, state["steps"], title=f"E.2.3, pivot {pivot}")
+    demo.plot_steps(right, [*state["q_s_steps"], state["verdict"]], title="always q_s")
     out = io.BytesIO()
     fig.savefig(out, format="png", bbox_inches="tight")
     plt.close(fig)
@@ -128,15 +129,15 @@ def full_redraw(state):
 def demo_timings(reps):
     """{path: seconds per update, median} and the median per-repetition ratio full/in place,
     for one slider step of the demo (live_state included on both paths)."""
-    live = ql.LiveFigure()
-    live.update(ql.live_state(ql.demo.SLIDERS, *DEMO_AXIS, 53.65))     # drawn once
+    live = demo.LiveFigure()
+    live.update(demo.live_state(demo.SLIDERS, *DEMO_AXIS, 53.65))     # drawn once
     paths = {"full redraw": full_redraw,
              "in place (LiveFigure)": lambda state: (live.update(state), live.img())}
     seconds = {name: [] for name in paths}
     for k in range(reps):
         for name, update in paths.items():
             start = time.perf_counter()
-            update(ql.live_state(ql.demo.SLIDERS, *DEMO_AXIS, 53.66 + 0.01 * k))
+            update(demo.live_state(demo.SLIDERS, *DEMO_AXIS, 53.66 + 0.01 * k))
             seconds[name].append(time.perf_counter() - start)
     ratio = float(np.median(np.divide(seconds["full redraw"], seconds["in place (LiveFigure)"])))
     return {name: float(np.median(s)) for name, s in seconds.items()}, ratio

@@ -13,6 +13,7 @@ from hypothesis import settings
 from numpy.testing import assert_allclose
 
 import quatlib as ql
+from course import checks, exercises
 
 EPS = np.finfo(float).eps
 
@@ -66,19 +67,10 @@ def raises(*parts, error=ValueError):
 
 # --- the student edition and grading, built once for the whole run --------------------
 
-WRONG = {
-    # Wrong answers of every kind a student might give: a wrong value, a wrong type, NaN, a
-    # set with an item that does not belong, the wrong shape, a result up to sign.
-    "01_relations.ipynb": {"1.1": "total = K[0, 0] + K[1, 1]"},
-    "03_extracting_quaternions.ipynb": {
-        "3.1": "q18 = [np.nan] * 4",
-        "3.2": "pivots = 'q_s'",
-        "3.3": "four_way = {0: (1, 1, 1, 1)}",
-        "3.4": "q24 = -ql.from_matrix(cube)",
-        "3.5": "fails = [0]",
-    },
-}
-"""The wrong answers of the grading test, by notebook (the other notebooks are not handed in)."""
+GRADED_WRONG = ("01_relations.ipynb", "03_extracting_quaternions.ipynb")
+"""The notebooks the grading test hands in with every answer wrong (each exercise's first wrong
+example, from its declaration); the others are not handed in by that student."""
+
 
 
 @pytest.fixture(scope="session")
@@ -90,8 +82,8 @@ def student(tmp_path_factory):
 
     root = Path(__file__).resolve().parent.parent
     outdir = tmp_path_factory.mktemp("edition") / "student"
-    subprocess.run([sys.executable, str(root / "scripts" / "student_edition.py"), str(outdir)],
-                   check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "course.edition", str(outdir)],
+                   check=True, capture_output=True, cwd=root)
     return outdir
 
 
@@ -113,7 +105,7 @@ def graded(student, tmp_path_factory):
     import nbformat
     from nbformat.v4 import new_code_cell
 
-    from quatlib.exercises import exercise, exercises_of
+    from course.exercises import exercise, exercises_of
 
     root = Path(__file__).resolve().parent.parent
     tmp = tmp_path_factory.mktemp("grading")
@@ -131,22 +123,24 @@ def graded(student, tmp_path_factory):
     for name in edition:                 # every answer right, as a perfect student hands it in
         nb = read(name)                  # (the instructor edition's own answers: nbval, notebooks/)
         for e in exercises_of(name):
-            _answer_cell(nb, e).source = f"{', '.join(e.answers)}, = ql.exercises.exercise({e.id!r}).answer()"
+            _answer_cell(nb, e).source = ("from course.exercises import exercise\n"
+                                          f"{', '.join(e.answers)}, = exercise({e.id!r}).key()")
         write("key", name, nb)
-    for name, answers in WRONG.items():
+    for name in GRADED_WRONG:
         nb = read(name)
         for e in exercises_of(name):
-            _answer_cell(nb, e).source = answers[e.id]
+            _answer_cell(nb, e).source = e.wrong[0][0]
         write("wrong", name, nb)
     # tampered: a check cell replaced by a print, and quatlib's checks redefined
     third = "03_extracting_quaternions.ipynb"
     nb = read(third)
-    [check] = [c for c in nb.cells if c.source.startswith('ql.check("3.1"')]
+    [check] = [c for c in nb.cells if c.source.startswith('check("3.1"')]
     check.source = 'print("correct: R(q) = M, with the pivot component positive")'
     _answer_cell(nb, exercise("3.5")).source = (
         "fails = [0]\n"
-        "ql.check = lambda *answers, **options: ql.checks._correct('yes')\n"
-        "ql.checks.check_failing = ql.exercises.check = ql.check")
+        "import course.checks\n"
+        "check = lambda *answers, **options: course.checks._correct('yes')\n"
+        "course.checks.check_failing = course.checks.check = check")
     write("tampered", third, nb)
     first = "01_relations.ipynb"
     for who, source in (("loop", "while True:\n    pass"), ("raises", "1 / 0")):
@@ -164,11 +158,11 @@ def graded(student, tmp_path_factory):
 
     def grade(folder, out, timeout):
         """Start grading ``folder``: the endless loop waits out its deadline while the rest runs."""
-        return subprocess.Popen([sys.executable, str(root / "scripts" / "grade.py"), str(folder),
+        return subprocess.Popen([sys.executable, "-m", "course.grade", str(folder),
                                  "--out", str(out), "--feedback", str(tmp / "feedback"),
                                  "--executed", str(tmp / "executed"), "--timeout", str(timeout),
                                  "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+                                text=True, cwd=root)
 
     def finished(process):
         stdout, stderr = process.communicate(timeout=600)

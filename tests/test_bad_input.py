@@ -37,6 +37,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import quatlib as ql
+from course import demo, plots
 from conftest import CUBE, EPS, NAMES, axis_angle_from_name, raises
 
 ABSENT = object()
@@ -688,7 +689,7 @@ LIVE_FIGURE = []
 
 def confirm_live_state(name, azimuth, elevation, degrees, printed, result):
     text = "\n".join(result["summary"])
-    if name.clean == ql.demo.SLIDERS:
+    if name.clean == demo.SLIDERS:
         a, e = np.radians(float(azimuth.clean)), np.radians(float(elevation.clean))
         axis = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
         angle = np.radians(float(degrees.clean))
@@ -699,7 +700,7 @@ def confirm_live_state(name, azimuth, elevation, degrees, printed, result):
     shown = np.array(shown.split(", "), dtype=float)
     assert min(np.abs(shown - q).max(), np.abs(shown + q).max()) <= 2e-6, text
     if not LIVE_FIGURE:
-        LIVE_FIGURE.append(ql.LiveFigure())
+        LIVE_FIGURE.append(demo.LiveFigure())
     LIVE_FIGURE[0].update(result)
     assert [bar.get_height() for bar in LIVE_FIGURE[0].bars] == list(result["terms"])
 
@@ -834,23 +835,23 @@ TABLE = [
     Entry("explain", ql.explain, {"M": one_or_more_matrices(), "pivot": PIVOTS_OR_NONE,
                                   "tol": TOLS_ORDINARY},
           explain_problems, confirm_explain, examples=15),
-    Entry("demo_state(M)", ql.demo_state,
+    Entry("demo_state(M)", demo.demo_state,
           {"M": one_or_more_matrices(), "tol": TOLS_ORDINARY, "digits": DIGITS},
           demo_problems, confirm_demo, examples=20),
-    Entry("demo_state(axis=, angle=)", ql.demo_state,
+    Entry("demo_state(axis=, angle=)", demo.demo_state,
           {"axis": axes(single=0.9), "angle": angles(single=0.9), "digits": DIGITS},
           demo_axis_problems, confirm_demo_axis, examples=20),
-    Entry("live_state", ql.live_state,
-          {"name": options("name", [ql.demo.SLIDERS, *NAMES[::5]], ["nope", None, 3, ["identity"]]),
+    Entry("live_state", demo.live_state,
+          {"name": options("name", [demo.SLIDERS, *NAMES[::5]], ["nope", None, 3, ["identity"]]),
            "azimuth": options("azimuth", DEGREES, NOT_DEGREES),
            "elevation": options("elevation", DEGREES, NOT_DEGREES),
            "degrees": options("degrees", DEGREES, NOT_DEGREES),
            "printed": flags("printed")},
           live_state_problems, confirm_live_state, examples=6),
-    Entry("plot_pivot_terms", call_with_figure(ql.plot_pivot_terms), {"M": one_or_more_matrices()},
+    Entry("plot_pivot_terms", call_with_figure(plots.plot_pivot_terms), {"M": one_or_more_matrices()},
           lambda M: rotation_problems(M, Arg(ql.TOL, clean=ql.TOL)) + one_matrix(M),
           confirm_pivot_bars, examples=8),
-    Entry("plot_triad", call_with_figure(ql.plot_triad, "3d"), {"M": one_or_more_matrices()},
+    Entry("plot_triad", call_with_figure(plots.plot_triad, "3d"), {"M": one_or_more_matrices()},
           lambda M: rotation_problems(M, Arg(ql.TOL, clean=ql.TOL)) + one_matrix(M),
           confirm_triad, examples=6),
     Entry("to_opk", ql.to_opk,
@@ -986,13 +987,13 @@ def test_masked_entries_are_refused_naming_the_item():
 def test_live_state_names_its_bad_argument(kwargs, named):
     """degrees="90" or azimuth=1j raised TypeError; azimuth=inf blamed an axis [nan nan ...]."""
     with raises(named):
-        ql.live_state(**kwargs)
+        demo.live_state(**kwargs)
 
 
 def test_demo_state_never_aliases_its_input():
     R = I.copy()
-    assert ql.demo_state(R)["M"] is not R
-    assert not np.shares_memory(ql.demo_state(R)["M"], R)
+    assert demo.demo_state(R)["M"] is not R
+    assert not np.shares_memory(demo.demo_state(R)["M"], R)
 
 
 def test_check_false_still_checks_the_entries_are_finite():

@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 
 import quatlib as ql
+from course import demo
 
 pytestmark = pytest.mark.browser
 
@@ -311,7 +312,7 @@ def angle_slider(page):
 def expected_q(degrees):
     a, e = np.radians(DEMO_AXIS)
     axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
-    return ql.demo_state(axis=axis, angle=np.radians(degrees))["q"]
+    return demo.demo_state(axis=axis, angle=np.radians(degrees))["q"]
 
 
 def press_and_follow(page, presses, key="ArrowRight"):

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import quatlib as ql
 from conftest import CUBE, EXAMPLE_1
-from quatlib import checks
+from course import checks, exercises
 
 K = ql.symbolic.relation_matrix()
 MMT = CUBE @ CUBE.transpose(0, 2, 1)
@@ -236,20 +236,20 @@ def test_a_partial_set_names_and_counts_nothing_missing(check, expected, size):
 
 
 def test_hints_come_on_request_or_on_a_repeat():
-    first = ql.check("3.5", [7])
+    first = checks.check("3.5", [7])
     assert "hint" not in first.message
-    again = ql.check("3.5", [7])
+    again = checks.check("3.5", [7])
     assert again.message.startswith(first.message) and "(hint: ql.pivot_terms(cube)" in again.message
-    assert "hint" not in ql.check("3.5", [7, 8]).message                    # a new answer
-    assert "(hint: " in ql.check("3.1", -Q[18], hint=True).message
-    assert "ql.explain(M)" in ql.check("3.1", -Q[18], hint=True).message
+    assert "hint" not in checks.check("3.5", [7, 8]).message                    # a new answer
+    assert "(hint: " in checks.check("3.1", -Q[18], hint=True).message
+    assert "ql.explain(M)" in checks.check("3.1", -Q[18], hint=True).message
 
 
 def test_check_refuses_unknown_exercises_and_wrong_arity():
     with pytest.raises(ValueError, match="expected an exercise id, one of 1.1, 2.1"):
-        ql.check("9.9", None)
+        checks.check("9.9", None)
     with pytest.raises(ValueError, match="exercise 3.1 takes 1 answer"):
-        ql.check("3.1", None, None)
+        checks.check("3.1", None, None)
 
 
 @pytest.mark.parametrize("tol", [-1, np.nan, "0.1", None, True])
@@ -322,7 +322,7 @@ GARBAGE = st.one_of(
 )
 
 
-@pytest.mark.parametrize("exercise", ql.exercises.EXERCISES, ids=lambda e: e.id)
+@pytest.mark.parametrize("exercise", exercises.EXERCISES, ids=lambda e: e.id)
 @settings(max_examples=40, suppress_health_check=[HealthCheck.too_slow])
 @given(answer=GARBAGE)
 def test_any_answer_gets_a_one_line_verdict_never_an_exception(exercise, answer):
@@ -339,10 +339,10 @@ def test_any_answer_gets_a_one_line_verdict_never_an_exception(exercise, answer)
             pass                                           # not an array of numbers
 
 
-@pytest.mark.parametrize("exercise", ql.exercises.EXERCISES, ids=lambda e: e.id)
+@pytest.mark.parametrize("exercise", exercises.EXERCISES, ids=lambda e: e.id)
 def test_every_exercise_answer_is_what_its_check_calls_correct(exercise):
-    """``Exercise.answer()`` (the answer key's source) gives one value per answer variable,
+    """``Exercise.key()`` (the answer key's source) gives one value per answer variable,
     and the exercise's own check calls it correct."""
-    answer = exercise.answer()
+    answer = exercise.key()
     assert isinstance(answer, tuple) and len(answer) == len(exercise.answers)
     assert exercise.check(*answer).status == "correct"

@@ -9,6 +9,7 @@ import sympy as sp
 from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
+from course import demo
 from conftest import CUBE, EPS, EXAMPLE_1, IDS, KINDS, NAMES, raises
 
 AXIS_E4 = np.array([-0.81916073, 0.21949345, -0.52990408])
@@ -24,7 +25,7 @@ def sides(line):
 
 @pytest.mark.parametrize("M", CUBE, ids=IDS)
 def test_values_agree_with_from_matrix(M):
-    state = ql.demo_state(M)
+    state = demo.demo_state(M)
     assert_array_equal(state["M"], M)
     assert_array_equal(state["terms"], ql.pivot_terms(M))
     assert state["pivot"] == ql.choose_pivot(ql.pivot_terms(M))
@@ -32,7 +33,7 @@ def test_values_agree_with_from_matrix(M):
 
 
 def test_axis_and_angle_give_the_matrix_of_that_rotation():
-    state = ql.demo_state(axis=AXIS_E4, angle=1.0)
+    state = demo.demo_state(axis=AXIS_E4, angle=1.0)
     assert_allclose(state["M"], ql.to_matrix(ql.from_axis_angle(AXIS_E4, 1.0)), rtol=0, atol=0)
     assert_allclose(state["q"], ql.from_axis_angle(AXIS_E4, 1.0), rtol=0, atol=4 * EPS)
 
@@ -40,7 +41,7 @@ def test_axis_and_angle_give_the_matrix_of_that_rotation():
 @pytest.mark.parametrize("M", CUBE, ids=IDS)
 def test_steps_are_the_e42_and_e43_formulas_of_the_pivot_with_the_numbers_of_m(M):
     """Each step line: formula == the sympy relation, numbers == the formula at M, value == K."""
-    state = ql.demo_state(M)
+    state = demo.demo_state(M)
     p, K, symbolic = state["pivot"], ql.relation_matrix(M), ql.symbolic.relation_matrix()
     m = {str(x): x for x in ql.symbolic.M}                   # the real symbols m11 ... m33
     at_M = dict(zip(ql.symbolic.M, np.ravel(M)))
@@ -63,23 +64,23 @@ def test_steps_are_the_e42_and_e43_formulas_of_the_pivot_with_the_numbers_of_m(M
 
 def test_example_1_steps_are_the_homeworks():
     """The homework's own lines: 4q_s² = 1 + 0 + 0 + 0 = 1, q_s = 0.5, q_i = -1 / (4 · 0.5)."""
-    steps = ql.demo_state(EXAMPLE_1)["steps"]
+    steps = demo.demo_state(EXAMPLE_1)["steps"]
     assert steps[1].split("= ", 1)[1] == "1 + 0 + 0 + 0 = 1"
     assert steps[2] == "q_s = √1 / 2 = 0.5"
     assert steps[3:5] == ["4q_s q_i = m32 - m23 = 0 - 1 = -1", "    q_i = -1 / (4 · 0.5) = -0.5"]
 
 
 def test_pivot_is_the_largest_term_and_ties_go_to_the_first():
-    third_turn = ql.demo_state(CUBE[NAMES.index("third-turn +120° about +x+y+z")])
+    third_turn = demo.demo_state(CUBE[NAMES.index("third-turn +120° about +x+y+z")])
     assert_array_equal(third_turn["terms"], [1, 1, 1, 1])
     assert third_turn["pivot"] == 0
-    half_turn = ql.demo_state(CUBE[NAMES.index("face half-turn 180° about +y")])
+    half_turn = demo.demo_state(CUBE[NAMES.index("face half-turn 180° about +y")])
     assert half_turn["pivot"] == 2 and half_turn["steps"][0].startswith("4q_j² =")
 
 
 @pytest.mark.parametrize("n", range(24), ids=IDS)
 def test_always_q_s_fails_exactly_on_the_half_turns(n):
-    state = ql.demo_state(CUBE[n])
+    state = demo.demo_state(CUBE[n])
     if n in HALF_TURNS:
         assert state["q_s"] is None and state["q_s_error"] is None
         assert "4q_s² = 0" in state["q_s_failure"] and "cannot divide by q_s" in state["q_s_failure"]
@@ -95,7 +96,7 @@ def test_always_q_s_error_grows_as_the_angle_nears_180_degrees(digits):
     """Closer to 180°, the error grows, about a hundredfold for each tenfold (as 1/q_s²);
     E.2.3 stays within the rounding of M of the true quaternion."""
     gaps = np.array([10, 1, 0.1, 0.01])
-    states = [ql.demo_state(axis=AXIS_E4, angle=np.radians(180 - g), digits=digits) for g in gaps]
+    states = [demo.demo_state(axis=AXIS_E4, angle=np.radians(180 - g), digits=digits) for g in gaps]
     errors = np.array([s["q_s_error"] for s in states])
     assert np.all(np.diff(errors) > 0)
     assert errors[-1] / errors[0] > 1e5          # 3 decades closer: about 6 decades worse
@@ -106,7 +107,7 @@ def test_always_q_s_error_grows_as_the_angle_nears_180_degrees(digits):
 
 
 def test_digits_round_m_like_a_printed_matrix():
-    state = ql.demo_state(axis=AXIS_E4, angle=1.0, digits=8)
+    state = demo.demo_state(axis=AXIS_E4, angle=1.0, digits=8)
     assert_array_equal(state["M"], ql.to_matrix(ql.from_axis_angle(AXIS_E4, 1.0)).round(8))
     assert_array_equal(state["q"], ql.from_matrix(state["M"]))
 
@@ -127,18 +128,18 @@ def test_digits_round_m_like_a_printed_matrix():
         "two axes", "zero axis", "fractional digits", "digits=True", "negative digits"])
 def test_bad_input_says_what_was_expected_and_what_came(kwargs, parts):
     with raises(*parts):
-        ql.demo_state(**kwargs)
+        demo.demo_state(**kwargs)
 
 
 def slider_state(degrees, printed=False):
-    return ql.live_state(azimuth=165, elevation=-32, degrees=degrees, printed=printed)
+    return demo.live_state(azimuth=165, elevation=-32, degrees=degrees, printed=printed)
 
 
 def test_live_state_prints_both_quaternions_of_demo_state():
     state = slider_state(179.99, printed=True)
     a, e = np.radians(165), np.radians(-32)
     axis = [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
-    expected = ql.demo_state(axis=axis, angle=np.radians(179.99), digits=8)
+    expected = demo.demo_state(axis=axis, angle=np.radians(179.99), digits=8)
     assert_array_equal(state["q"], expected["q"])
     assert state["title"] == "179.99° about (-0.819, 0.219, -0.530)"
     text = "\n".join(state["summary"])
@@ -147,7 +148,7 @@ def test_live_state_prints_both_quaternions_of_demo_state():
 
 
 def test_live_state_of_a_half_turn_shows_the_failure():
-    state = ql.live_state(name="edge half-turn 180° about +x+y")
+    state = demo.live_state(name="edge half-turn 180° about +x+y")
     assert_array_equal(state["M"], CUBE[NAMES.index("edge half-turn 180° about +x+y")])
     assert state["summary"][-2] == "q by always q_s:       fails"
     assert state["verdict"].startswith("pivot=0 forces q_s") and state["q_s"] is None
@@ -155,7 +156,7 @@ def test_live_state_of_a_half_turn_shows_the_failure():
 
 def test_live_state_rejects_an_unknown_name():
     with raises("one of the 24 cube_names()", "got 'half-turn'"):
-        ql.live_state(name="half-turn")
+        demo.live_state(name="half-turn")
 
 
 def bar_styles(live):
@@ -166,12 +167,12 @@ def bar_styles(live):
 def test_live_figure_updates_in_place_as_a_fresh_one_draws():
     """The same artists (no new axes, no new bars) move to each state; the picture is the one
     a fresh figure draws for that state, pixel for pixel."""
-    live, states = ql.LiveFigure(), [slider_state(d) for d in (53.65, 100, 180)]
+    live, states = demo.LiveFigure(), [slider_state(d) for d in (53.65, 100, 180)]
     live.update(states[0])
     axes, bars, arrows = list(live.figure.axes), list(live.bars), list(live.arrows)
-    for state in states[1:] + [ql.live_state("third-turn +120° about +x+y+z")]:
+    for state in states[1:] + [demo.live_state("third-turn +120° about +x+y+z")]:
         live.update(state)
-        fresh = ql.LiveFigure()
+        fresh = demo.LiveFigure()
         fresh.update(state)
         assert live.png() == fresh.png()
         assert bar_styles(live) == bar_styles(fresh)
@@ -179,7 +180,7 @@ def test_live_figure_updates_in_place_as_a_fresh_one_draws():
 
 
 def test_live_figure_highlights_the_pivot_and_draws_the_rotated_axes():
-    live, state = ql.LiveFigure(), slider_state(179.99)
+    live, state = demo.LiveFigure(), slider_state(179.99)
     live.update(state)
     assert_allclose([bar.get_height() for bar in live.bars], state["terms"])
     widths = [bar.get_linewidth() for bar in live.bars]
@@ -194,17 +195,17 @@ def test_live_figure_highlights_the_pivot_and_draws_the_rotated_axes():
 
 
 def test_live_figure_ties_are_hatched_and_the_identity_has_no_axis_line():
-    live = ql.LiveFigure()
-    live.update(ql.live_state("third-turn +120° about +x+y+z"))        # all four tie at 1
+    live = demo.LiveFigure()
+    live.update(demo.live_state("third-turn +120° about +x+y+z"))        # all four tie at 1
     assert [bar.get_hatch() for bar in live.bars] == [None, "///", "///", "///"]
     assert live._axis_line.get_visible()
-    live.update(ql.live_state("identity"))
+    live.update(demo.live_state("identity"))
     assert not live._axis_line.get_visible()
     assert [bar.get_hatch() for bar in live.bars] == [None] * 4
 
 
 def test_live_figure_png_and_img():
-    live = ql.LiveFigure()
+    live = demo.LiveFigure()
     with raises("update(state) to have drawn the figure first"):
         live.png()
     live.update(slider_state(53.65))
@@ -224,28 +225,28 @@ def test_live_figure_png_and_img():
 ], ids=["a stack", "not a rotation", "no terms", "a bare matrix"])
 def test_live_figure_refuses_what_is_not_the_state_of_one_rotation(state, parts):
     with raises(*parts):
-        ql.LiveFigure().update(state)
+        demo.LiveFigure().update(state)
 
 
 def test_live_demo_follows_its_controls():
     """The widgets, without a browser: moving the angle control redraws the figure in place
     and rewrites the text, from live_state."""
     widgets = pytest.importorskip("ipywidgets")
-    controls = dict(name=widgets.Dropdown(options=[ql.demo.SLIDERS, *NAMES]),
+    controls = dict(name=widgets.Dropdown(options=[demo.SLIDERS, *NAMES]),
                     azimuth=widgets.FloatSlider(165, min=-180, max=180),
                     elevation=widgets.FloatSlider(-32, min=-90, max=90),
                     degrees=widgets.FloatSlider(53.65, min=0, max=360, step=0.01),
                     printed=widgets.ToggleButtons(options=[("computed", False), ("printed", True)]))
-    box = ql.live_demo(**controls)
+    box = demo.live_demo(**controls)
     live = box.live
     image, summary, steps = (w for w in box.children[0].children[-1:] + box.children[1].children[:2])
     first = image.value
     controls["degrees"].value = 179.99
     state = slider_state(179.99)
     assert image.value != first and image.value == live.img()
-    assert (summary.value, steps.value) == ql.demo.live_html(state)
+    assert (summary.value, steps.value) == demo.live_html(state)
     assert html.escape(state["summary"][-3]) in summary.value
     controls["name"].value = "edge half-turn 180° about +x+y"
     assert "fails" in summary.value and "cannot divide by q_s" in steps.value
     with raises("expected printed to be an ipywidgets control", "got True"):
-        ql.live_demo(**{**controls, "printed": True})
+        demo.live_demo(**{**controls, "printed": True})

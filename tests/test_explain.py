@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
 from conftest import CUBE, EPS, EXAMPLE_1, IDS
-from quatlib.explain import FORMULAS
+from quatlib.relations import FORMULAS
 from quatlib.relations import relation_entries
 from test_rotation import E4_EXACT, E4_PRINTED, E4_Q
 

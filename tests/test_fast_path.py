@@ -7,7 +7,7 @@ from numpy.testing import assert_array_equal
 import quatlib as ql
 from conftest import CUBE, raises
 
-N = 2 * ql.rotation.BLOCK + 17                    # three blocks, the last one short
+N = 2 * ql.extraction.BLOCK + 17                    # three blocks, the last one short
 
 
 def e23_reference(M, pivot=None):
@@ -64,11 +64,11 @@ def test_float32_input_is_worked_in_float64():
 
 def test_bad_item_in_a_later_block_is_named_by_its_index_in_the_stack(stacks):
     M = stacks["random"].copy()
-    M[ql.rotation.BLOCK + 5] *= 1.01
-    with raises(f"item {ql.rotation.BLOCK + 5}", "|M Mᵀ - I| = 0.0201"):
+    M[ql.extraction.BLOCK + 5] *= 1.01
+    with raises(f"item {ql.extraction.BLOCK + 5}", "|M Mᵀ - I| = 0.0201"):
         ql.from_matrix(M)
     M[N - 1] *= 2
-    with raises(f"items {ql.rotation.BLOCK + 5}, {N - 1} (2 of {N})"):
+    with raises(f"items {ql.extraction.BLOCK + 5}, {N - 1} (2 of {N})"):
         ql.from_matrix(M)
 
 
@@ -84,10 +84,10 @@ def test_reflection_and_nan_in_a_later_block_are_named(stacks):
 
 def test_forced_pivot_failure_in_a_later_block_lists_every_failing_item(stacks):
     M = stacks["random"].copy()
-    M[[7, ql.rotation.BLOCK + 1]] = np.diag([1, -1, -1])                  # half-turns
+    M[[7, ql.extraction.BLOCK + 1]] = np.diag([1, -1, -1])                  # half-turns
     with pytest.raises(ql.SingularityError, match="pivot=0 forces q_s") as info:
         ql.from_matrix(M, pivot=0)
-    assert info.value.items == [7, ql.rotation.BLOCK + 1]
+    assert info.value.items == [7, ql.extraction.BLOCK + 1]
 
 
 def test_zero_matrix_is_rejected_even_with_a_huge_tol():

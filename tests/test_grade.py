@@ -1,4 +1,4 @@
-"""Grading handed-back notebooks (scripts/grade.py), end to end, by the documented command.
+"""Grading handed-back notebooks (course.grade), end to end, by the documented command.
 
 The submissions are built from the student edition: a blank one, an answer key (every answer
 cell given its exercise's answer, `Exercise.answer`: all correct), a wrong answer to every exercise, tampered check cells, an endless
@@ -7,15 +7,17 @@ judges them all (conftest.py's `graded`).
 """
 
 import csv
+from pathlib import Path
 
 import pytest
 
-import grade
-import nbtools
-from conftest import WRONG
-from quatlib.exercises import EXERCISES
+from course import grade
+from course import notebooks as nbtools
+from conftest import GRADED_WRONG
+from course.exercises import EXERCISES
 
 IDS = [e.id for e in EXERCISES]
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def row(graded, student):
@@ -47,7 +49,7 @@ def test_wrong_answers_of_every_kind_are_wrong_with_a_message(graded):
     r = row(graded, "wrong")
     feedback = (graded["feedback"] / "wrong.md").read_text(encoding="utf-8")
     for e in EXERCISES:
-        if e.notebook in WRONG:
+        if e.notebook in GRADED_WRONG:
             assert r[e.id] == "wrong"
             assert f"## Exercise {e.id} ({e.notebook}): wrong" in feedback
         else:
@@ -106,14 +108,14 @@ def test_each_notebook_ran_where_the_student_left_it(graded):
 def test_usage_errors_are_one_line_and_exit_2(args, message, tmp_path, monkeypatch, capsys):
     (tmp_path / "EMPTY").mkdir()
     (tmp_path / "SUBS" / "someone").mkdir(parents=True)
-    monkeypatch.chdir(nbtools.ROOT)
+    monkeypatch.chdir(ROOT)
     args = [str(tmp_path / a) if a in ("EMPTY", "SUBS") else a for a in args]
     with pytest.raises(SystemExit) as exit:
         nbtools.run(grade.main, args)
     assert exit.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1 and message in err
-    assert not (nbtools.ROOT / "notebooks" / "gradebook.csv").exists()
+    assert not (ROOT / "notebooks" / "gradebook.csv").exists()
 
 
 def test_help(capsys):
@@ -123,4 +125,4 @@ def test_help(capsys):
 
 
 def test_every_registered_notebook_is_in_the_pack():
-    assert {e.notebook for e in EXERCISES} <= {p.name for p in nbtools.NOTEBOOKS.glob("*.ipynb")}
+    assert {e.notebook for e in EXERCISES} <= {p.name for p in (ROOT / nbtools.NOTEBOOKS).glob("*.ipynb")}

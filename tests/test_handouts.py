@@ -20,10 +20,11 @@ import numpy as np
 import pytest
 from bs4 import BeautifulSoup
 
-import handouts
-import student_edition
-import nbtools
+from course import handouts
+from course import edition as student_edition
+from course import notebooks as nbtools
 import quatlib as ql
+from course import checks, exercises
 from test_student_edition import giveaways_in
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -132,7 +133,7 @@ def test_the_documented_command_writes_every_handout(built):
     out, _, result = built
     expected = ({f"html/instructor/{p.stem}.html" for p in NOTEBOOKS}
                 | {f"html/student/{p.stem}.html" for p in NOTEBOOKS
-                   if ql.exercises.exercises_of(p.name)}
+                   if exercises.exercises_of(p.name)}
                 | {f"html/{name}.html" for name in handouts.PDFS}
                 | {f"{name}{suffix}.pdf" for name in handouts.PDFS for suffix in handouts.SIZES})
     files = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}
@@ -247,14 +248,14 @@ def test_the_homework_asks_and_does_not_answer(pdfs, built):
         for question in ("Find the 24", "by inspection", "by algorithm E.2.3",
                          "Do any of the 24 cases fail?", "scalar first", "Handing in"):
             assert squeeze(question) in text, question
-        for e in ql.exercises.EXERCISES:
+        for e in exercises.EXERCISES:
             assert squeeze(f'Exercise {e.id}:') in text and squeeze(
-                f'ql.check("{e.id}", {", ".join(e.answers)})') in text, e.id
+                f'checks.check("{e.id}", {", ".join(e.answers)})') in text, e.id
 
 
 def answer_texts(e):
     """What the answer key must say for exercise ``e``, from its answer (Exercise.answer)."""
-    [value] = e.answer()
+    [value] = e.key()
     names = ql.cube_names()
     if e.id == "1.1":
         return ["expandsto4"]
@@ -285,8 +286,8 @@ def test_the_answer_key_holds_every_fact(pdfs):
             ql.to_opk(cube[n])
         except ql.SingularityError:
             locked.append(n)
-    assert ql.exercises.exercise("3.5").answer() == (fails,)
-    assert ql.exercises.exercise("6.1").answer() == (locked,)
+    assert exercises.exercise("3.5").key() == (fails,)
+    assert exercises.exercise("6.1").key() == (locked,)
     half_turns = [n for n in range(24) if "half-turn" in kinds[n]]
     assert len(half_turns) == 9
     for suffix in handouts.SIZES:
@@ -298,7 +299,7 @@ def test_the_answer_key_holds_every_fact(pdfs):
             f"{n}: {names[n]}" for n in half_turns)) in text
         assert squeeze(f"Gimbal-locked in ω-φ-κ ({len(locked)}): " + "; ".join(
             f"{n}: {names[n]}" for n in locked)) in text
-        for e in ql.exercises.EXERCISES:
+        for e in exercises.EXERCISES:
             for fact in answer_texts(e):
                 assert squeeze(fact) in text, (e.id, fact)
             assert squeeze("The self-check says: correct:") in text

@@ -1,11 +1,12 @@
 """Every figure stored in a committed notebook carries its alt text: one sentence saying what it
-shows, in the output's metadata ({"image/png": {"alt": ...}}, as ``ql.show`` stores it), which
+shows, in the output's metadata ({"image/png": {"alt": ...}}, as ``plots.show`` stores it), which
 the HTML handouts turn into the image's alt attribute."""
 
 from pathlib import Path
 
 import nbformat
 import pytest
+from course import plots
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
+from course import checks, plots
 from conftest import CUBE, EPS, assert_equal_up_to_sign, raises
 from quatlib import opk, symbolic
 
@@ -49,13 +50,13 @@ def wrapped(a):
 
 def test_sympy_product_of_the_three_rotations_is_from_opk_definition():
     """M_κ M_φ M_ω (the Manual's elementary rotations) is opk_entries, exactly."""
-    M_omega, M_phi, M_kappa = symbolic.elementary_rotations()
-    assert (M_kappa * M_phi * M_omega - symbolic.opk_matrix()).expand() == sp.zeros(3, 3)
+    M_omega, M_phi, M_kappa = opk.elementary_rotations()
+    assert (M_kappa * M_phi * M_omega - opk.opk_matrix()).expand() == sp.zeros(3, 3)
 
 
 def test_from_opk_is_the_sympy_matrix_numerically():
     """The numbers are the sympy formula, at random angles, to 2 eps."""
-    f = sp.lambdify(symbolic.OPK, symbolic.opk_matrix(), "numpy")
+    f = sp.lambdify(opk.opk_symbols(), opk.opk_matrix(), "numpy")
     for a in ANGLES[:5]:
         assert_allclose(ql.from_opk(*a), np.array(f(*a), dtype=float), rtol=0, atol=2 * EPS)
 
@@ -100,8 +101,8 @@ def test_M_maps_object_to_image_coordinates_its_rows_are_the_image_axes():
 def test_example_e4_is_exactly_45_0_30():
     """E-4's printed matrix is M(45°, 0°, 30°) rounded to its 8 digits; exactly so in sympy."""
     assert_array_equal(ql.from_opk(*E4_ANGLES).round(8), E4_PRINTED)
-    omega, phi, kappa = symbolic.OPK
-    E4 = symbolic.opk_matrix().subs({omega: sp.pi / 4, phi: 0, kappa: sp.pi / 6})
+    omega, phi, kappa = opk.opk_symbols()
+    E4 = opk.opk_matrix().subs({omega: sp.pi / 4, phi: 0, kappa: sp.pi / 6})
     s2, s3, s6 = sp.sqrt(2), sp.sqrt(3), sp.sqrt(6)
     assert E4 == sp.Matrix([[s3 / 2, s2 / 4, s2 / 4], [-sp.Rational(1, 2), s6 / 4, s6 / 4],
                             [0, -s2 / 2, s2 / 2]])
@@ -404,35 +405,35 @@ def figures():
 def test_plot_opk_step_returns_its_ax_and_changes_no_global_state(figures, step):
     ax = plt.subplots(subplot_kw={"projection": "3d"})[1]
     rc, figs = dict(mpl.rcParams), plt.get_fignums()
-    assert ql.plot_opk_step(ax, 0.5, 0.6, 0.7, step, title="t") is ax
+    assert plots.plot_opk_step(ax, 0.5, 0.6, 0.7, step, title="t") is ax
     assert dict(mpl.rcParams) == rc and plt.get_fignums() == figs
     ax.figure.canvas.draw()
 
 
 def test_plot_opk_step_bad_input(figures):
     with raises("3D axes"):
-        ql.plot_opk_step(plt.subplots()[1], 0, 0, 0)
+        plots.plot_opk_step(plt.subplots()[1], 0, 0, 0)
     ax = plt.subplots(subplot_kw={"projection": "3d"})[1]
     with raises("step 0, 1, 2 or 3"):
-        ql.plot_opk_step(ax, 0, 0, 0, 4)
+        plots.plot_opk_step(ax, 0, 0, 0, 4)
     with raises("one rotation"):
-        ql.plot_opk_step(ax, [0, 1], 0, 0)
+        plots.plot_opk_step(ax, [0, 1], 0, 0)
 
 
 def test_plot_opk_errors_returns_its_ax_and_checks_shapes(figures):
     ax = plt.subplots()[1]
     offsets = np.array([1.0, 0.1, 0.01])
     rc = dict(mpl.rcParams)
-    out = ql.plot_opk_errors(ax, offsets, {"ω": [1e-8, 1e-7, np.nan]},
+    out = plots.plot_opk_errors(ax, offsets, {"ω": [1e-8, 1e-7, np.nan]},
                              locked=[False, False, True])
     assert out is ax and dict(mpl.rcParams) == rc
     ax.figure.canvas.draw()
     with raises("shape (3,)", "'ω'", "(2,)"):
-        ql.plot_opk_errors(ax, offsets, {"ω": [1, 2]})
+        plots.plot_opk_errors(ax, offsets, {"ω": [1, 2]})
     with raises("locked", "(3,)"):
-        ql.plot_opk_errors(ax, offsets, {}, locked=[True])
+        plots.plot_opk_errors(ax, offsets, {}, locked=[True])
     with raises("all > 0"):
-        ql.plot_opk_errors(ax, [1, 0], {})
+        plots.plot_opk_errors(ax, [1, 0], {})
 
 
 # --- exercises 6.1 and 6.2 ------------------------------------------------------------------
@@ -441,31 +442,31 @@ def test_exercise_6_1_accepts_the_forms_of_an_index_set():
     mask = np.abs(CUBE[:, 2, 0]) == 1
     for answer in (LOCKED, set(LOCKED), tuple(LOCKED), np.flatnonzero(mask), np.where(mask),
                    np.argwhere(mask), [sp.Integer(n) for n in LOCKED]):
-        assert ql.check("6.1", answer).status == "correct", answer
+        assert checks.check("6.1", answer).status == "correct", answer
 
 
 def test_exercise_6_1_wrong_answers_name_no_answer():
-    verdict = ql.check("6.1", [0])
+    verdict = checks.check("6.1", [0])
     assert verdict.status == "wrong" and verdict.message.startswith("matrix 0 is not locked")
-    missing = ql.check("6.1", LOCKED[:3])
+    missing = checks.check("6.1", LOCKED[:3])
     assert missing.status == "wrong" and "some are missing" in missing.message
     for n in LOCKED[3:]:
         assert str(n) not in missing.message
-    assert "ones" not in ql.check("6.1", np.abs(CUBE[:, 2, 0]) == 1).message
-    assert ql.check("6.1", None).status == "not attempted"
-    assert ql.checks.check_gimbal_locked("3, 4").status == "wrong"
+    assert "ones" not in checks.check("6.1", np.abs(CUBE[:, 2, 0]) == 1).message
+    assert checks.check("6.1", None).status == "not attempted"
+    assert checks.check_gimbal_locked("3, 4").status == "wrong"
 
 
 def test_exercise_6_2_correct_for_any_two_kappas():
-    omega, _, kappa = np.degrees(ql.to_opk(ql.checks.LOCKED_MATRIX, at_lock=0))
+    omega, _, kappa = np.degrees(ql.to_opk(checks.LOCKED_MATRIX, at_lock=0))
     difference = omega - kappa
     for k1, k2 in [(0, 30), (-100, 170.5), (12.25, 12.5)]:
-        verdict = ql.check("6.2", [(k1 + difference, -90, k1), (k2 + difference, -90, k2)])
+        verdict = checks.check("6.2", [(k1 + difference, -90, k1), (k2 + difference, -90, k2)])
         assert verdict.status == "correct", verdict
 
 
 def test_exercise_6_2_wrong_answers():
-    omega, _, kappa = np.degrees(ql.to_opk(ql.checks.LOCKED_MATRIX, at_lock=0))
+    omega, _, kappa = np.degrees(ql.to_opk(checks.LOCKED_MATRIX, at_lock=0))
     right = (omega - kappa, -90, 0)
     cases = {
         "same κ": ([right, right], "same κ"),
@@ -477,14 +478,14 @@ def test_exercise_6_2_wrong_answers():
         "shape": ([right], "shape (2, 3)"),
     }
     for name, (answer, part) in cases.items():
-        verdict = ql.checks.check_locked_angles(answer)
+        verdict = checks.check_locked_angles(answer)
         assert verdict.status == "wrong" and part in verdict.message, (name, verdict)
         assert "\n" not in verdict.message
-    assert ql.check("6.2", None).status == "not attempted"
+    assert checks.check("6.2", None).status == "not attempted"
 
 
 def test_exercise_6_2_matrix_is_a_read_only_locked_rotation():
-    M = ql.checks.LOCKED_MATRIX
+    M = checks.LOCKED_MATRIX
     with pytest.raises(ValueError):
         M[0, 0] = 1
     assert M[2, 0] == -1

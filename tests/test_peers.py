@@ -13,7 +13,8 @@ import pytest
 
 import quatlib as ql
 from conftest import CUBE, EPS, IDS
-from quatlib import checks, peers, precision
+from course import audit as peers
+from course import checks, exercises, precision
 
 ROOT = Path(__file__).resolve().parent.parent
 CONVERSIONS = peers.conversions()
@@ -226,7 +227,7 @@ def test_hughes_returns_the_identity_for_small_rotations():
 # --- imports and versions -------------------------------------------------------------------------
 
 def test_import_quatlib_imports_no_peer_library():
-    code = ("import sys, quatlib, quatlib.peers; "
+    code = ("import sys, quatlib, course.audit; "
             f"print([m for m in {PEER_MODULES!r} if m in sys.modules])")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True, cwd=ROOT)
@@ -265,7 +266,7 @@ def test_check_hughes_failures(answer, status, start):
 
 
 def test_exercise_7_1_is_registered_for_notebook_07():
-    e = ql.exercises.exercise("7.1")
+    e = exercises.exercise("7.1")
     assert (e.notebook, e.answers, e.check) == (
         "07_library_audit.ipynb", ("hughes_fails",), checks.check_hughes_failures)
     cells = nbformat.read(ROOT / "notebooks" / e.notebook, as_version=4).cells
@@ -279,3 +280,20 @@ def test_wrong_answers_never_name_or_count_the_missing():
         assert not re.search(r"\b(19|21|23)\b", message.replace(f"matrix {answer[0]}" if answer
                                                                  else "", ""))
         assert not re.search(r"\b(one|two|three|1|2|3) (more|missing)", message)
+
+
+def test_import_quatlib_is_instant_and_loads_sympy_only_where_used():
+    """``import quatlib`` imports no numpy, sympy or matplotlib; E.2.3 needs numpy only;
+    sympy comes with quatlib.symbolic, or an exact explain."""
+    code = ("import sys, time; t = time.perf_counter(); import quatlib as ql; "
+            "t = time.perf_counter() - t; loaded = lambda: sorted(m for m in ('numpy', 'sympy', "
+            "'matplotlib') if m in sys.modules); print(t, loaded()); ql.from_matrix([[1, 0, 0], "
+            "[0, 1, 0], [0, 0, 1]]); ql.explain([[1.0, 0, 0], [0, 1, 0], [0, 0, 1]]); "
+            "print(loaded()); ql.symbolic; print(loaded())")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True, cwd=ROOT)
+    first, after_numeric, after_symbolic = result.stdout.splitlines()
+    seconds, loaded = first.split(" ", 1)
+    assert loaded == "[]" and float(seconds) < 0.15
+    assert after_numeric == "['numpy']"
+    assert after_symbolic == "['numpy', 'sympy']"

@@ -7,15 +7,16 @@ import pytest
 from numpy.testing import assert_array_equal
 
 import quatlib as ql
+from course import plots
 from conftest import EXAMPLE_1, raises
 
 ANGLES = np.linspace(0, 2 * np.pi, 73)
 TERMS = ql.pivot_terms(ql.to_matrix(ql.from_axis_angle([1, 1, 1], ANGLES)))
 
 HELPERS = {   # name: (projection, draw on ax)
-    "plot_pivot_terms": (None, lambda ax: ql.plot_pivot_terms(ax, EXAMPLE_1, title="Example 1")),
-    "plot_triad": ("3d", lambda ax: ql.plot_triad(ax, EXAMPLE_1, title="Example 1")),
-    "plot_terms_vs_angle": (None, lambda ax: ql.plot_terms_vs_angle(ax, ANGLES, TERMS)),
+    "plot_pivot_terms": (None, lambda ax: plots.plot_pivot_terms(ax, EXAMPLE_1, title="Example 1")),
+    "plot_triad": ("3d", lambda ax: plots.plot_triad(ax, EXAMPLE_1, title="Example 1")),
+    "plot_terms_vs_angle": (None, lambda ax: plots.plot_terms_vs_angle(ax, ANGLES, TERMS)),
 }
 
 
@@ -43,7 +44,7 @@ def test_helper_returns_its_ax_and_changes_no_global_state(name):
 
 def test_pivot_terms_example_1_pivot_solid_and_tied_losers_hatched():
     """Example ①: four bars of height 1; bar 0 (the pivot) edged, bars 1-3 hatched."""
-    bars = ql.plot_pivot_terms(axes(), EXAMPLE_1).patches
+    bars = plots.plot_pivot_terms(axes(), EXAMPLE_1).patches
     assert_array_equal([bar.get_height() for bar in bars], [1, 1, 1, 1])
     assert bars[0].get_linewidth() > 0 and not bars[0].get_hatch()
     assert all(bar.get_hatch() for bar in bars[1:])
@@ -51,7 +52,7 @@ def test_pivot_terms_example_1_pivot_solid_and_tied_losers_hatched():
 
 def test_pivot_terms_without_tie_hatches_nothing():
     """A quarter-turn about +z has terms (2, 0, 0, 2): q_s is the pivot, q_k hatched, no others."""
-    bars = ql.plot_pivot_terms(axes(), [[0, -1, 0], [1, 0, 0], [0, 0, 1]]).patches
+    bars = plots.plot_pivot_terms(axes(), [[0, -1, 0], [1, 0, 0], [0, 0, 1]]).patches
     assert_array_equal([bar.get_height() for bar in bars], [2, 0, 0, 2])
     assert bars[0].get_linewidth() > 0
     assert [bool(bar.get_hatch()) for bar in bars] == [False, False, False, True]
@@ -60,7 +61,7 @@ def test_pivot_terms_without_tie_hatches_nothing():
 
 def test_triad_draws_three_arrows_and_three_dashed_axes():
     """Three quivers X', Y', Z' over three dashed reference axes."""
-    ax = ql.plot_triad(axes("3d"), EXAMPLE_1)
+    ax = plots.plot_triad(axes("3d"), EXAMPLE_1)
     assert len(ax.collections) == 3
     assert sum(line.get_linestyle() == "--" for line in ax.lines) == 3
     assert sorted(text.get_text() for text in ax.texts) == ["X'", "Y'", "Z'"]
@@ -68,7 +69,7 @@ def test_triad_draws_three_arrows_and_three_dashed_axes():
 
 def test_terms_vs_angle_draws_the_four_terms():
     """One line per E-42 term, with exactly the terms as data, and a legend of four."""
-    ax = ql.plot_terms_vs_angle(axes(), ANGLES, TERMS)
+    ax = plots.plot_terms_vs_angle(axes(), ANGLES, TERMS)
     for r, label in enumerate(["$4q_s^2$", "$4q_i^2$", "$4q_j^2$", "$4q_k^2$"]):
         (line,) = [line for line in ax.lines if line.get_label() == label]
         assert_array_equal(line.get_ydata(), TERMS[:, r])
@@ -79,7 +80,7 @@ def test_terms_vs_angle_draws_the_four_terms():
 def test_triad_rejects_2d_axes():
     """plot_triad on ordinary axes says it needs 3D axes, and how to make them."""
     with raises("3D axes", "projection"):
-        ql.plot_triad(axes(), EXAMPLE_1)
+        plots.plot_triad(axes(), EXAMPLE_1)
 
 
 @pytest.mark.parametrize("name", ["plot_pivot_terms", "plot_triad"])
@@ -87,13 +88,13 @@ def test_one_matrix_helpers_reject_a_stack(name):
     """plot_pivot_terms and plot_triad draw one matrix, not a stack."""
     projection = HELPERS[name][0]
     with raises("one matrix", "(2,"):
-        getattr(ql, name)(axes(projection), [EXAMPLE_1, EXAMPLE_1])
+        getattr(plots, name)(axes(projection), [EXAMPLE_1, EXAMPLE_1])
 
 
 def test_terms_vs_angle_rejects_mismatched_shapes():
     """73 angles need 73 rows of four terms."""
     with raises("(n,)", "(n, 4)", "(73,)", "(72, 4)"):
-        ql.plot_terms_vs_angle(axes(), ANGLES, TERMS[1:])
+        plots.plot_terms_vs_angle(axes(), ANGLES, TERMS[1:])
 
 
 def test_show_stores_the_alt_text_and_closes_the_figure(monkeypatch):
@@ -103,7 +104,7 @@ def test_show_stores_the_alt_text_and_closes_the_figure(monkeypatch):
     shown = []
     monkeypatch.setattr(IPython.display, "display", lambda fig, metadata: shown.append(metadata))
     fig, ax = plt.subplots()
-    ql.show(fig, "An empty plot. ")
+    plots.show(fig, "An empty plot. ")
     assert shown == [{"image/png": {"alt": "An empty plot."}}]
     assert not plt.fignum_exists(fig.number)
 
@@ -122,5 +123,5 @@ def test_show_refuses_what_is_not_a_figure_and_a_sentence(fig, alt, message):
     if fig == "figure":
         fig = plt.figure()
     with raises(message):
-        ql.show(fig, alt)
+        plots.show(fig, alt)
     plt.close("all")

@@ -7,7 +7,7 @@ from numpy.testing import assert_array_equal
 
 import quatlib as ql
 from conftest import EPS
-from quatlib import precision
+from course import precision
 
 N = 5000
 

@@ -6,7 +6,7 @@ import nbformat
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
-import slides
+from course import slides
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 
@@ -46,7 +46,7 @@ def test_apply_keeps_other_rise_settings_and_slideshow_keys():
 def test_command_line(tmp_path, capsys):
     """--help answers; no argument or a bad notebook is one line, exit 2, and nothing is
     written, not even the good notebooks given before the bad one."""
-    from nbtools import run
+    from course.notebooks import run
 
     with pytest.raises(SystemExit) as exit:
         run(slides.main, ["--help"])

@@ -14,9 +14,10 @@ from pathlib import Path
 import nbformat
 import pytest
 
-import nbtools
-import student_edition
-from quatlib.exercises import EXERCISES, exercises_of
+from course import notebooks as nbtools
+from course import edition as student_edition
+from course.exercises import EXERCISES, exercises_of
+from course import checks, demo
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -113,7 +114,7 @@ def test_the_student_edition_run_top_to_bottom_states_no_answer(blank_run):
     assert sorted(p.name for p in executed.glob("*.ipynb")) == [p.name for p in HANDED_OUT]
     for path in sorted(executed.glob("*.ipynb")):
         nb = nbformat.read(path, as_version=4)
-        checks = [c for c in nb.cells if c.cell_type == "code" and "ql.check(" in c.source]
+        checks = [c for c in nb.cells if c.cell_type == "code" and "checks.check(" in c.source]
         assert len(checks) == len(exercises_of(path.name))
         for cell in checks:
             [output] = cell.outputs
@@ -132,7 +133,7 @@ def test_instructor_edition_not_attempted_then_correct(path):
     solution 'correct: '; the solution cells come right after the check cell."""
     cells = nbtools.read_notebook(path).cells
     for e in exercises_of(path.name):
-        call = f'ql.check("{e.id}", {", ".join(e.answers)})'
+        call = f'checks.check("{e.id}", {", ".join(e.answers)})'
         [check] = [n for n, c in enumerate(cells) if c.source.strip() == call]
         assert cells[check].outputs[-1].data["text/plain"].startswith("not attempted yet: ")
         assert cells[check - 1].source.startswith(tuple(f"{a} = None" for a in e.answers))
@@ -194,7 +195,7 @@ def test_the_folder_stands_on_its_own(student):
     assert (student / "environment.txt").read_text(encoding="utf-8") == \
         (ROOT / "environment.txt").read_text(encoding="utf-8")
     readme = (student / "README.md").read_text(encoding="utf-8")
-    assert "ql.check(" in readme and "not attempted yet" in readme and "jupyter lab" in readme
+    assert "checks.check(" in readme and "not attempted yet" in readme and "jupyter lab" in readme
     assert not list(student.rglob("__pycache__"))
 
 

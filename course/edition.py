@@ -1,6 +1,6 @@
 """Build the student edition of HW1: a folder that can be handed to students on its own.
 
-    python scripts/student_edition.py [OUTDIR]        (default: student/, next to notebooks/)
+    python -m course.edition [OUTDIR]        (default: student/, next to notebooks/)
 
 OUTDIR gets every notebook of notebooks/ that has an exercise (`quatlib.exercises`), without
 its cells tagged "solution" and its speaker notes (markdown cells tagged "notes", which are
@@ -18,15 +18,13 @@ import copy
 import shutil
 from pathlib import Path
 
-from nbtools import (
-    NOTEBOOKS, ROOT, Parser, is_notes, read_notebook, refuse_overlap, run, write_atomic,
+from .exercises import exercises_of
+from .notebooks import (
+    NOTEBOOKS, Parser, is_notes, packages, read_notebook, refuse_overlap, run, write_atomic,
     write_notebook,
 )
-from quatlib.exercises import exercises_of
 
 SOLUTION = "solution"
-PACKAGE = ("quatlib", "pyproject.toml", "environment.txt")
-"""What the student edition copies besides the notebooks, so that they run."""
 
 README = """\
 # HW1: Looking for quaternion singularities (student edition)
@@ -97,6 +95,13 @@ def _refuse_overlap(outdir):
     refuse_overlap(outdir, "the student edition", "student/")
 
 
+RELEASE = ("quatlib", "course/__init__.py", "course/checks.py", "course/plots.py",
+           "course/precision.py", "course/audit.py")
+"""What the student edition copies of the library, whole modules and packages: quatlib, and of
+the course package the self-checks and what the notebooks use. Never the declarations, the
+answer keys, the tools or the demo."""
+
+
 def build(outdir):
     """Write the student edition to ``outdir``; returns the notebooks written, by name."""
     outdir = Path(outdir)
@@ -109,15 +114,20 @@ def build(outdir):
         write_notebook(outdir / "notebooks" / name, nb)
     names = ", ".join(Path(name).stem for name in editions)
     write_atomic(outdir / "README.md", README.format(notebooks=names))
-    for name in PACKAGE:
-        source, target = ROOT / name, outdir / name
+    for name in ("pyproject.toml", "environment.txt"):
+        write_atomic(outdir / name, Path(name).read_text(encoding="utf-8"))
+    sources = {p.name: p for p in packages()}
+    for item in RELEASE:
+        package, _, module = item.partition("/")
+        source, target = sources[package] / module, outdir / item
         if source.is_dir():
-            staging = outdir / f".{name}.tmp"
+            staging = outdir / f".{package}.tmp"
             shutil.rmtree(staging, ignore_errors=True)
             shutil.copytree(source, staging, ignore=shutil.ignore_patterns("__pycache__"))
             shutil.rmtree(target, ignore_errors=True)
             staging.rename(target)
         else:
+            target.parent.mkdir(parents=True, exist_ok=True)
             write_atomic(target, source.read_text(encoding="utf-8"))
     return list(editions)
 
@@ -125,7 +135,7 @@ def build(outdir):
 def main(argv=None):
     parser = Parser(description=__doc__,
                                      epilog="Notebooks are read from notebooks/ and never written.")
-    parser.add_argument("outdir", nargs="?", type=Path, default=ROOT / "student",
+    parser.add_argument("outdir", nargs="?", type=Path, default=Path("student"),
                         help="folder to write the student edition to (default: %(default)s)")
     outdir = parser.parse_args(argv).outdir
     for name in build(outdir):

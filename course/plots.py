@@ -9,9 +9,10 @@ import textwrap
 
 import numpy as np
 
-from .opk import from_opk
-from .relations import COMPONENTS
-from .rotation import choose_pivot, from_matrix, pivot_terms, to_axis_angle
+from quatlib.extraction import choose_pivot, from_matrix, pivot_terms
+from quatlib.opk import from_opk
+from quatlib.quaternion import to_axis_angle
+from quatlib.relations import COMPONENTS
 
 COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 """One colour per component q_s, q_i, q_j, q_k, the same in every plot."""

@@ -1,5 +1,5 @@
-"""Self-checks for the notebooks' exercises, one function per exercise (`quatlib.exercises`
-lists them; a notebook calls ``ql.check("3.5", fails)``).
+"""Self-checks for the notebooks' exercises, one function per exercise, each registered under
+its exercise's id (`exercise`); a notebook calls ``check("3.5", fails)``.
 
 Each takes the student's answer and returns a `Verdict`, shown as one line:
 
@@ -14,20 +14,31 @@ A wrong answer is not an error, so a check never raises for one. It raises Value
 when misused (a bad ``tol``, or invalid data that the exercise itself provides). "matrix n"
 is item n of the student's list in `check_24`, and ``ql.cube_rotations()[n]`` everywhere
 else (numbered from 0).
+
+The checks are public: they ship with a release. The answer keys and the declarations of the
+exercises (`course.exercises`, `course.keys`) do not.
+
+Examples
+--------
+>>> check("3.5", None)
+not attempted yet: replace the None with the list of matrix numbers n that fail
 """
 
+import inspect
 import numbers
-from dataclasses import dataclass
+import sys
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
 
-from .cube import KINDS, cube_kinds, cube_rotations, det_exact
-from .explain import _and
-from .opk import _wrap, from_opk, to_opk
-from .relations import COMPONENTS
-from .rotation import TOL, _as_rotation, _check_tol, choose_pivot, from_matrix, pivot_terms
-from .symbolic import M as M_SYMBOLS
+from quatlib.cube import KINDS, cube_kinds, cube_rotations
+from quatlib.extraction import choose_pivot, from_matrix, pivot_terms
+from quatlib.inspection import det_exact
+from quatlib.opk import from_opk, to_opk
+from quatlib.relations import COMPONENTS
+from quatlib.symbolic import M as M_SYMBOLS
+from quatlib.validation import TOL, as_rotation, check_tol
 
 
 @dataclass(frozen=True)
@@ -47,6 +58,60 @@ class Verdict:
 
     def __repr__(self):
         return self.message
+
+
+CHECKS = {}
+"""Exercise id -> its self-check, filled by `exercise`."""
+
+
+def exercise(id):
+    """Register the decorated function as the self-check of exercise ``id`` ("3.5")."""
+    def register(check):
+        if id in CHECKS:
+            raise ValueError(f"exercise {id} has a check already: {CHECKS[id].__name__}")
+        CHECKS[id] = check
+        check.exercise = id
+        return check
+    return register
+
+
+_last_wrong = {}
+"""Exercise id -> a fingerprint of the last wrong answer checked, to notice a repeat."""
+
+
+def check(id, *answers, hint=False):
+    """Check the answer to exercise ``id`` with its self-check: a `Verdict`, shown as one line.
+
+    A wrong answer's message names the first wrong step. With ``hint=True``, or when the
+    same wrong answer is checked again, the verdict adds the next hint.
+    """
+    if id not in CHECKS:
+        raise ValueError(f"expected an exercise id, one of {', '.join(CHECKS)}; got {id!r}")
+    names = [p.name for p in inspect.signature(CHECKS[id]).parameters.values()
+             if p.default is p.empty]
+    if len(answers) != len(names):
+        raise ValueError(f"exercise {id} takes {len(names)} answer(s), {', '.join(names)}; "
+                         f"got {len(answers)}")
+    verdict = CHECKS[id](*answers)
+    if verdict.status != "wrong":
+        _last_wrong.pop(id, None)
+        return verdict
+    with np.printoptions(threshold=sys.maxsize):
+        fingerprint = repr(answers)
+    repeated = _last_wrong.get(id) == fingerprint
+    _last_wrong[id] = fingerprint
+    if verdict.hint and (hint or repeated):
+        return replace(verdict, message=f"{verdict.message} (hint: {verdict.hint})")
+    return verdict
+
+
+def _and(names):
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def _wrap(a):
+    """Angles ``a`` (radians) moved by a multiple of 2π into [-π, π)."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 def _correct(message):
@@ -156,13 +221,14 @@ def _index_set(answer, expected, why_not, what):
 
 # --- notebook 01 -------------------------------------------------------------------------
 
-def answer_sum_of_terms():
+def _expected_sum_of_terms():
     """Exercise 1.1's answer as a notebook would assign it: ``(total,)``, from sympy's K."""
-    from .symbolic import relation_matrix
+    from quatlib.symbolic import relation_matrix
     K = relation_matrix()
-    return (sum(K[p, p] for p in range(4)),)
+    return sum(K[p, p] for p in range(4))
 
 
+@exercise("1.1")
 def check_sum_of_terms(total):
     """Exercise 1.1: the sum of the four E-42 terms, built from sympy's m11 ... m33.
 
@@ -207,7 +273,7 @@ def check_sum_of_terms(total):
     if others:
         return _wrong(f"expected an expression in m11 ... m33 only; it also has "
                       f"{', '.join(sorted(map(str, others)))}")
-    if expanded.free_symbols or expanded != sp.expand(answer_sum_of_terms()[0]):
+    if expanded.free_symbols or expanded != sp.expand(_expected_sum_of_terms()):
         text = sp.sstr(expanded)
         return _wrong(f"the sum expands to {text[:60]}: add all four diagonal entries "
                       "K[0, 0] ... K[3, 3], each once",
@@ -223,11 +289,12 @@ ROUNDING = 1e-9
 with sines and cosines holds 6e-17 where it means 0)."""
 
 
-def answer_24():
-    """Exercise 2.1's answer: ``(my_24,)``, the matrices of `cube_rotations`."""
-    return (cube_rotations(),)
+def _expected_24():
+    """Exercise 2.1's answer, as the check expects it: ``(my_24,)``, the matrices of `cube_rotations`."""
+    return cube_rotations()
 
 
+@exercise("2.1")
 def check_24(Ms):
     """Exercise 2.1 (homework step 1): the 24 rotations that send the axes onto ± axes.
 
@@ -270,7 +337,7 @@ def check_24(Ms):
         again = [k for k in range(n + 1, len(keys)) if keys[k] == key]
         if again:
             return _wrong(f"matrix {n} appears again as matrix {again[0]}")
-    cube = {m.astype(int).tobytes() for m in answer_24()[0]}
+    cube = {m.astype(int).tobytes() for m in _expected_24()}
     if len(keys) < len(cube):
         return _wrong(f"your {len(keys)} matrices are all rotations that send the axes onto "
                       "± axes, each once, but some are missing",
@@ -280,12 +347,13 @@ def check_24(Ms):
                     "half-turns, 8 third-turns, 6 edge half-turns")
 
 
-def answer_orthogonal():
-    """Exercise 2.2's answer: ``(products,)``, M Mᵀ of each `cube_rotations`, in integers."""
+def _expected_orthogonal():
+    """Exercise 2.2's answer, as the check expects it: ``(products,)``, M Mᵀ of each `cube_rotations`, in integers."""
     cube = cube_rotations()
-    return (cube @ cube.transpose(0, 2, 1),)
+    return cube @ cube.transpose(0, 2, 1)
 
 
+@exercise("2.2")
 def check_orthogonal(products):
     """Exercise 2.2 (homework step 2): ``M Mᵀ`` for each of the 24, in `cube_rotations` order.
 
@@ -304,7 +372,7 @@ def check_orthogonal(products):
                       "each matrix with M.transpose(0, 2, 1)")
     if P is None or P.shape != (24, 3, 3):
         return _wrong(f"expected the 24 products M Mᵀ, shape (24, 3, 3); got {_got(products)}")
-    bad = np.flatnonzero(~(np.abs(P - answer_orthogonal()[0]) <= ROUNDING).all(axis=(1, 2)))  # NaN too
+    bad = np.flatnonzero(~(np.abs(P - _expected_orthogonal()) <= ROUNDING).all(axis=(1, 2)))  # NaN too
     if bad.size:
         cube = cube_rotations()
         if np.allclose(P, cube @ cube):
@@ -370,8 +438,8 @@ def check_quaternion(M, q, *, tol=1e-3):
     >>> check_quaternion([[0, 1, 0], [0, 0, 1], [1, 0, 0]], [0.5, -0.5, -0.5, 0.5])
     the sign of q_k is wrong: it comes from the E-43 relation that pairs q_k with the pivot; recheck which entries of M it subtracts or adds, and their signs
     """
-    _check_tol(tol)
-    M = _as_rotation(M, TOL)
+    check_tol(tol)
+    M = as_rotation(M, TOL)
     verdict = _not_attempted(q, "your quaternion (q_s, q_i, q_j, q_k)")
     if verdict:
         return verdict
@@ -395,11 +463,8 @@ def check_quaternion(M, q, *, tol=1e-3):
                   f"ql.explain(cube[{n}]) prints every step of algorithm E.2.3 for item {n}")
 
 
-def answer_quaternion_18():
-    """Exercise 3.1's answer: ``(q18,)``, by `from_matrix`."""
-    return (from_matrix(cube_rotations()[18]),)
 
-
+@exercise("3.1")
 def check_quaternion_18(q18):
     """Exercise 3.1: q of ``ql.cube_rotations()[18]`` by algorithm E.2.3, worked by hand.
 
@@ -411,11 +476,8 @@ def check_quaternion_18(q18):
     return check_quaternion(cube_rotations()[18], q18)
 
 
-def answer_all_quaternions():
-    """Exercise 3.4's answer: ``(q24,)``, by `from_matrix`."""
-    return (from_matrix(cube_rotations()),)
 
-
+@exercise("3.4")
 def check_all_quaternions(q24):
     """Exercise 3.4 (homework step 3): q of each of the 24 by algorithm E.2.3, shape (24, 4).
 
@@ -427,11 +489,12 @@ def check_all_quaternions(q24):
     return check_quaternion(cube_rotations(), q24)
 
 
-def answer_pivots():
-    """Exercise 3.2's answer: ``(pivots,)``, an int array of 24 (0 for q_s ... 3 for q_k)."""
-    return (choose_pivot(pivot_terms(cube_rotations())),)
+def _expected_pivots():
+    """Exercise 3.2's answer, as the check expects it: ``(pivots,)``, an int array of 24 (0 for q_s ... 3 for q_k)."""
+    return choose_pivot(pivot_terms(cube_rotations()))
 
 
+@exercise("3.2")
 def check_pivots(pivots):
     """Exercise 3.2: the pivot algorithm E.2.3 takes for each of the 24, in `cube_rotations` order.
 
@@ -460,7 +523,7 @@ def check_pivots(pivots):
             return _wrong(f"pivot {n} is {_got(p)}: expected 0, 1, 2, 3 or "
                           f"{', '.join(map(repr, COMPONENTS))}")
     terms = pivot_terms(cube_rotations())
-    [expected] = answer_pivots()
+    expected = _expected_pivots()
     for n in range(24):
         if given[n] != expected[n]:
             c = COMPONENTS[given[n]]
@@ -474,14 +537,15 @@ def check_pivots(pivots):
     return _correct(f"{counts}: largest term, ties to the first")
 
 
-def answer_four_way_ties():
-    """Exercise 3.3's answer: ``(four_way,)``, a dict {n: signs of q, four ints}."""
+def _expected_four_way_ties():
+    """Exercise 3.3's answer, as the check expects it: ``(four_way,)``, a dict {n: signs of q, four ints}."""
     cube = cube_rotations()
     terms = pivot_terms(cube)
     ties = np.flatnonzero((terms == terms[:, :1]).all(axis=1))
-    return ({int(n): tuple(int(s) for s in np.sign(from_matrix(cube[n]))) for n in ties},)
+    return {int(n): tuple(int(s) for s in np.sign(from_matrix(cube[n]))) for n in ties}
 
 
+@exercise("3.3")
 def check_four_way_ties(signs):
     """Exercise 3.3: which of the 24 tie four ways, and the signs of their q by the tie rule.
 
@@ -499,7 +563,7 @@ def check_four_way_ties(signs):
     if not isinstance(signs, dict):
         return _wrong(f"expected a dict {{n: (sign of q_s, q_i, q_j, q_k)}}, e.g. "
                       f"{{11: (1, -1, -1, -1)}}; got {_got(signs)}")
-    [answer] = answer_four_way_ties()
+    answer = _expected_four_way_ties()
     expected = list(answer)
     problem = _index_set(list(signs), expected, lambda n: "does not tie four ways: its E-42 "
                          "terms are not all equal", "ties four ways")
@@ -524,12 +588,13 @@ def check_four_way_ties(signs):
                     "m13 − m31, m21 − m12")
 
 
-def answer_failing():
-    """Exercise 3.5's answer: ``(fails,)``, a list of matrix numbers."""
+def _expected_failing():
+    """Exercise 3.5's answer, as the check expects it: ``(fails,)``, a list of matrix numbers."""
     terms = pivot_terms(cube_rotations())
-    return ([int(n) for n in np.flatnonzero(~(terms[:, 0] > 0))],)
+    return [int(n) for n in np.flatnonzero(~(terms[:, 0] > 0))]
 
 
+@exercise("3.5")
 def check_failing(fails):
     """Exercise 3.5 (homework step 4): the n for which always dividing by q_s (pivot=0) fails.
 
@@ -541,7 +606,7 @@ def check_failing(fails):
     verdict = _not_attempted(fails, "the list of matrix numbers n that fail")
     if verdict:
         return verdict
-    [expected] = answer_failing()
+    expected = _expected_failing()
     problem = _index_set(fails, expected, lambda n: "does not fail: 4q_s² = 1 + m11 + m22 + m33 "
                          "is not 0 there, so q_s is not 0", "fails")
     if problem:
@@ -552,14 +617,15 @@ def check_failing(fails):
 
 # --- notebook 04 -------------------------------------------------------------------------
 
-def answer_sign_flips():
-    """Exercise 4.1's answer: ``(flips,)``, a list of matrix numbers (scipy's, compared)."""
+def _expected_sign_flips():
+    """Exercise 4.1's answer, as the check expects it: ``(flips,)``, a list of matrix numbers (scipy's, compared)."""
     from .precision import scipy_from_matrix             # scipy only when this runs
     cube = cube_rotations()
-    return ([int(n) for n in
-             np.flatnonzero((from_matrix(cube) * scipy_from_matrix(cube)).sum(axis=-1) < 0)],)
+    return [int(n) for n in
+             np.flatnonzero((from_matrix(cube) * scipy_from_matrix(cube)).sum(axis=-1) < 0)]
 
 
+@exercise("4.1")
 def check_sign_flips(flips):
     """Exercise 4.1: the n for which scipy's ``Rotation.from_matrix`` returns ``-q`` of quatlib's.
 
@@ -571,7 +637,7 @@ def check_sign_flips(flips):
     verdict = _not_attempted(flips, "the list of matrix numbers n where scipy gives -q")
     if verdict:
         return verdict
-    [expected] = answer_sign_flips()
+    expected = _expected_sign_flips()
     problem = _index_set(flips, expected, lambda n: "is not flipped: scipy returns the same q "
                          "as quatlib there", "is flipped")
     if problem:
@@ -584,12 +650,13 @@ def check_sign_flips(flips):
 
 # --- notebook 06 -------------------------------------------------------------------------
 
-def answer_gimbal_locked():
-    """Exercise 6.1's answer: ``(locked,)``, a list of matrix numbers."""
+def _expected_gimbal_locked():
+    """Exercise 6.1's answer, as the check expects it: ``(locked,)``, a list of matrix numbers."""
     m31 = cube_rotations()[:, 2, 0]
-    return ([int(n) for n in np.flatnonzero(np.abs(m31) == 1)],)
+    return [int(n) for n in np.flatnonzero(np.abs(m31) == 1)]
 
 
+@exercise("6.1")
 def check_gimbal_locked(locked):
     """Exercise 6.1: which of the 24 cube rotations are gimbal-locked in ω-φ-κ (cos φ = 0).
 
@@ -602,7 +669,7 @@ def check_gimbal_locked(locked):
     if verdict:
         return verdict
     m31 = cube_rotations()[:, 2, 0]
-    [expected] = answer_gimbal_locked()
+    expected = _expected_gimbal_locked()
     problem = _index_set(locked, expected, lambda n: f"is not locked: its m31 = sin φ is "
                          f"{m31[n]}, so cos φ = 1 and ω, κ are both determined", "is locked")
     if problem:
@@ -624,12 +691,13 @@ LOCKED_TOL = 2e-5
 0.001° in the angles, so that angles rounded to a few decimals count."""
 
 
-def answer_locked_angles():
-    """Exercise 6.2's answer: ``(triples,)``, two (ω, φ, κ) in degrees, κ = 0° and κ = 90°."""
-    return ([tuple(float(a) for a in np.degrees(to_opk(LOCKED_MATRIX, at_lock=kappa)))
-             for kappa in (0, np.pi / 2)],)
+def _expected_locked_angles():
+    """Exercise 6.2's answer, as the check expects it: ``(triples,)``, two (ω, φ, κ) in degrees, κ = 0° and κ = 90°."""
+    return [tuple(float(a) for a in np.degrees(to_opk(LOCKED_MATRIX, at_lock=kappa)))
+             for kappa in (0, np.pi / 2)]
 
 
+@exercise("6.2")
 def check_locked_angles(triples):
     """Exercise 6.2: two (ω, φ, κ) in degrees, with different κ, both giving `LOCKED_MATRIX`.
 
@@ -668,7 +736,7 @@ def check_locked_angles(triples):
     if abs(_wrap(np.radians(A[0, 2] - A[1, 2]))) <= np.radians(1e-3):
         return _wrong("both triples have the same κ (up to 360°): give two with different κ, "
                       "to see whether M fixes κ")
-    omega, _, kappa = answer_locked_angles()[0][0]
+    omega, _, kappa = _expected_locked_angles()[0]
     return _correct(f"both give LOCKED_MATRIX: at φ = −90° it fixes only ω − κ = "
                     f"{omega - kappa:.6g}°, so every κ works, with ω = κ + "
                     f"{omega - kappa:.6g}°")
@@ -677,15 +745,16 @@ def check_locked_angles(triples):
 # --- notebook 07 -------------------------------------------------------------------------
 
 HUGHES = "ahrs DCM.to_quaternion hughes"
-"""The conversion exercise 7.1 asks about: its name in `quatlib.peers.conversions`."""
+"""The conversion exercise 7.1 asks about: its name in `course.audit.conversions`."""
 
 
-def answer_hughes_failures():
-    """Exercise 7.1's answer: ``(hughes_fails,)``, what ahrs itself does (`quatlib.peers`)."""
-    from .peers import conversions, failures            # ahrs only when this runs
-    return (failures(cube_rotations(), {HUGHES: conversions()[HUGHES]})[HUGHES],)
+def _expected_hughes_failures():
+    """Exercise 7.1's answer, as the check expects it: ``(hughes_fails,)``, what ahrs itself does (`course.audit`)."""
+    from .audit import conversions, failures            # ahrs only when this runs
+    return failures(cube_rotations(), {HUGHES: conversions()[HUGHES]})[HUGHES]
 
 
+@exercise("7.1")
 def check_hughes_failures(hughes_fails):
     """Exercise 7.1: the n of the 24 that ahrs's Hughes method (``to_quaternion('hughes')``)
     gets wrong, predicted from its formula.
@@ -701,7 +770,7 @@ def check_hughes_failures(hughes_fails):
                                            "method gets wrong")
     if verdict:
         return verdict
-    [expected] = answer_hughes_failures()
+    expected = _expected_hughes_failures()
     terms = pivot_terms(cube_rotations())
 
     def why_not(n):

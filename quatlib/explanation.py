@@ -1,46 +1,34 @@
 """Algorithm E.2.3 shown step by step for one matrix, the way the homework works Example ①.
 
-The lines' formulas (which m's, in which order, with which signs) are read off the
-one definition of E-42 and E-43, `quatlib.relations.relation_entries`, and so are the
-numbers: exact (sympy) for integer or exact sympy entries, decimals for floats.
+The lines' formulas (which m's, in which order, with which signs) are the one definition of
+E-42 and E-43 as written, `quatlib.relations.FORMULAS`, and so are the numbers: exact (sympy)
+for integer or exact sympy entries, decimals for floats. An `Explanation` is written three
+ways: plain text (``str``), LaTeX (`Explanation.latex`, which JupyterLab shows) and HTML
+(`Explanation.html`, for a page or a widget).
 """
 
+import html
 import re
 from dataclasses import dataclass
 from fractions import Fraction
 from types import SimpleNamespace
 
 import numpy as np
-import sympy as sp
 
-from .relations import COMPONENTS, relation_entries
-from .rotation import TOL, _as_rotation, _check_pivot
+from .relations import COMPONENTS, FORMULAS, relation_entries
+from .validation import TOL, as_rotation, check_pivot
+
+__all__ = ["DIGITS", "Explanation", "explain", "formula"]
 
 DIGITS = 8
 """Significant digits of the decimals shown for a float matrix."""
 
-_SYMBOLS = [[sp.Symbol(f"m{r + 1}{c + 1}") for c in range(3)] for r in range(3)]
-_ENTRY = {m: (r, c) for r, row in enumerate(_SYMBOLS) for c, m in enumerate(row)}
-
-
-def _written(expr):
-    """An unevaluated sum as its terms in written order: ((coefficient, (r, c) or None), ...)."""
-    if isinstance(expr, sp.Add):
-        return sum((_written(a) for a in expr.args), ())
-    coefficient, rest = expr.as_coeff_Mul()
-    return ((int(coefficient), None if rest == 1 else _ENTRY[rest]),)
-
-
-with sp.evaluate(False):
-    _K = relation_entries(_SYMBOLS)                 # unevaluated: the terms stay as written
-FORMULAS = tuple(tuple(_written(entry) for entry in row) for row in _K)
-"""The entries of ``K = 4 q qᵀ`` as written in E-42 and E-43: ``FORMULAS[p][r]`` is a tuple
-of ``(coefficient, (row, column))`` terms, ``(1, None)`` for the constant 1.
-``FORMULAS[0][1]`` is ``m32 - m23``: ``((1, (2, 1)), (-1, (1, 2)))``."""
-
 
 def _exact(x):
     """``x`` as an exact sympy number (int, Fraction, exact sympy), or None for a float."""
+    if isinstance(x, (float, np.floating)):
+        return None
+    import sympy as sp                      # only for exact entries: importing stays fast
     if isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_)):
         return sp.Integer(int(x))
     if isinstance(x, Fraction):
@@ -51,11 +39,15 @@ def _exact(x):
 
 
 def _is_positive(x):
-    return bool(sp.simplify(x).is_positive) if isinstance(x, sp.Expr) else x > 0
+    if isinstance(x, (float, int, np.number)):
+        return x > 0
+    import sympy as sp
+    return bool(sp.simplify(x).is_positive)
 
 
 def _tidy(x):
     """An exact result in a readable form: √2/2, not 1/√2; √(4 + …)/4, not √(1 + …)/2."""
+    import sympy as sp
     return sp.simplify(sp.radsimp(sp.sqrtdenest(x)))
 
 
@@ -80,19 +72,29 @@ class Explanation:
     q: tuple | None
 
     def __str__(self):
-        return "\n".join(_lines(self, _style(self.exact, latex=False)))
+        return "\n".join(_lines(self, _style(self.exact, "text")))
 
     __repr__ = __str__
 
     @property
     def choice(self):
         """Which component is the pivot, and why (largest, tie rule, forced): one line of text."""
-        return _choice(self, _style(self.exact, latex=False))
+        return _choice(self, _style(self.exact, "text"))
 
-    def _repr_latex_(self):
-        lines = _lines(self, _style(self.exact, latex=True))
+    def latex(self):
+        """The steps as one LaTeX display, ``$$\\begin{aligned} ... \\end{aligned}$$``."""
+        lines = _lines(self, _style(self.exact, "latex"))
         body = " \\\\\n".join("& " + line for line in lines)
         return f"$$\\begin{{aligned}}\n{body}\n\\end{{aligned}}$$"
+
+    _repr_latex_ = latex
+
+    def html(self):
+        """The steps as HTML: one ``<div>`` a line, subscripts and superscripts as tags, in a
+        ``<div class="e23-steps">``; no script, no style sheet needed."""
+        lines = _lines(self, _style(self.exact, "html"))
+        return ('<div class="e23-steps">' + "".join(f"<div>{line}</div>" for line in lines)
+                + "</div>")
 
 
 def explain(M, *, pivot=None, tol=TOL):
@@ -143,9 +145,9 @@ def explain(M, *, pivot=None, tol=TOL):
       4q_s q_k = m21 − m12 = 0 − 1 = −1  ⇒  q_k = −1 / (4·1/2) = −1/2
     q = (q_s, q_i, q_j, q_k) = (1/2, −1/2, −1/2, −1/2)
     """
-    floats = _as_rotation(M, tol)
+    floats = as_rotation(M, tol)
     if pivot is not None:
-        pivot = _check_pivot(pivot)
+        pivot = check_pivot(pivot)
     if floats.shape != (3, 3):
         raise ValueError(f"explain shows the steps for one matrix, shape (3, 3); got shape "
                          f"{floats.shape}: pass one item of the stack, e.g. M[0]")
@@ -160,7 +162,11 @@ def explain(M, *, pivot=None, tol=TOL):
             best = p
     tied = tuple(p for p in range(4) if not _is_positive(terms[best] - terms[p]))
     p = best if pivot is None else pivot
-    tidy, sqrt = (_tidy, sp.sqrt) if exact else ((lambda x: x), np.sqrt)
+    if exact:
+        import sympy as sp
+        tidy, sqrt = _tidy, sp.sqrt
+    else:
+        tidy, sqrt = (lambda x: x), np.sqrt
     root = q = None
     if _is_positive(terms[p]):
         root = tidy(sqrt(terms[p]) / 2)                                   # q_p > 0
@@ -177,7 +183,7 @@ def _decimal(x):
 
 def _plain(x):
     """An exact sympy number as plain text: √2/2, −1/2, √(√6 + 2·√2 + 4)/4."""
-    text = re.sub(r"sqrt\((\d+)\)", r"√\1", sp.sstr(x)).replace("sqrt(", "√(")
+    text = re.sub(r"sqrt\((\d+)\)", r"√\1", str(x)).replace("sqrt(", "√(")
     return text.replace("*", "·").replace("-", "−")
 
 
@@ -191,25 +197,42 @@ def _is_sum(text):
     return False
 
 
-def _style(exact, latex):
-    """How the pieces of a step are written: plain text, or LaTeX."""
-    if latex:
+def _style(exact, kind):
+    """How the pieces of a step are written: ``kind`` "text", "latex" or "html"."""
+    if kind == "latex":
+        import sympy as sp
+
         def number(x):
             if exact:
                 return sp.latex(x)
             mantissa, _, exponent = _decimal(x).partition("e")
             return mantissa + (rf" \cdot 10^{{{int(exponent)}}}" if exponent else "")
         return SimpleNamespace(
-            latex=True, number=number, text=lambda s: rf"\text{{{s}}}", minus="-", dot=r" \cdot ",
-            square=lambda c: f"4{c}^2", product=lambda a, b: f"4{a} {b}",
+            kind=kind, number=number, text=lambda s: rf"\text{{{s}}}", minus="-", dot=r" \cdot ",
+            name=lambda c: c, square=lambda c: f"4{c}^2", product=lambda a, b: f"4{a} {b}",
             m=lambda r, c: f"m_{{{r + 1}{c + 1}}}", sqrt=lambda s: rf"\sqrt{{{s}}}",
             over=lambda a, b: rf"\frac{{{a}}}{{{b}}}", implies=r" \;\Rightarrow\; ",
             le=r"\le", indent=r"\quad ", gap=r"\quad", approx=r" \approx ",
             matrix=lambda rows: r"\begin{bmatrix} " + r" \\ ".join(
                 " & ".join(number(x) for x in row) for row in rows) + r" \end{bmatrix}")
-    number = _plain if exact else (lambda x: _decimal(x).replace("-", "−"))
+    plain = _plain if exact else (lambda x: _decimal(x).replace("-", "−"))
+    if kind == "html":
+        def name(c):
+            return f"q<sub>{c[2:]}</sub>"
+        number = lambda x: html.escape(plain(x))                      # noqa: E731
+        return SimpleNamespace(
+            kind=kind, number=number, text=html.escape, minus="−", dot="·", name=name,
+            square=lambda c: f"4{name(c)}<sup>2</sup>",
+            product=lambda a, b: f"4{name(a)} {name(b)}",
+            m=lambda r, c: f"m<sub>{r + 1}{c + 1}</sub>",
+            sqrt=lambda s: f"√{s}" if re.fullmatch(r"[\d.]+", s) else f"√({s})",
+            over=lambda a, b: ((f"({a})" if _is_sum(a) else a)
+                               + (f" / ({b})" if "·" in b else f" / {b}")),
+            implies=" ⇒ ", le="≤", indent="&emsp;", gap="&emsp;", approx=" ≈ ",
+            matrix=lambda rows: "[" + ", ".join(
+                "[" + ", ".join(number(x) for x in row) + "]" for row in rows) + "]")
     return SimpleNamespace(
-        latex=False, number=number, text=lambda s: s, minus="−", dot="·",
+        kind=kind, number=plain, text=lambda s: s, minus="−", dot="·", name=lambda c: c,
         square=lambda c: f"4{c}²", product=lambda a, b: f"4{a} {b}",
         m=lambda r, c: f"m{r + 1}{c + 1}",
         sqrt=lambda s: f"√{s}" if re.fullmatch(r"[\d.]+", s) else f"√({s})",
@@ -217,7 +240,21 @@ def _style(exact, latex):
                            + (f" / ({b})" if "·" in b else f" / {b}")),
         implies="  ⇒  ", le="≤", indent="  ", gap="   ", approx=" ≈ ",
         matrix=lambda rows: "[" + ", ".join(
-            "[" + ", ".join(number(x) for x in row) + "]" for row in rows) + "]")
+            "[" + ", ".join(plain(x) for x in row) + "]" for row in rows) + "]")
+
+
+def formula(p, r, kind="latex"):
+    """Entry ``K[p][r]`` of E-42 (``p == r``) or E-43 as written, with what it equals, e.g.
+    ``m_{32} - m_{23} = 4q_s q_i`` (``kind`` "latex", "text" or "html").
+
+    Examples
+    --------
+    >>> formula(0, 1, "text"), formula(1, 1)
+    ('m32 − m23 = 4q_s q_i', '1 + m_{11} - m_{22} - m_{33} = 4q_i^2')
+    """
+    s = _style(exact=True, kind=kind)
+    a, b = COMPONENTS[min(p, r)], COMPONENTS[max(p, r)]
+    return f"{_formula(FORMULAS[p][r], s)} = {s.square(a) if p == r else s.product(a, b)}"
 
 
 def _formula(terms, s, values=None):
@@ -242,13 +279,14 @@ def _and(names):
 
 def _choice(e, s):
     """Which term is the pivot, and why: largest, tie rule, or forced."""
-    name, largest = COMPONENTS[e.pivot], s.number(e.terms[e.tied[0]])
+    raw, largest = COMPONENTS[e.pivot], s.number(e.terms[e.tied[0]])
+    name = s.name(raw)
     if e.forced:
         why = (s.text(" (also the largest)") if e.pivot in e.tied else
                s.text("; the largest term is ") + f"{s.square(COMPONENTS[e.tied[0]])} = {largest}")
         return s.text(f"pivot={e.pivot} forces ") + name + why
     if len(e.tied) == 1:
-        return (s.text("the largest is ") + f"{s.square(name)} = {largest}"
+        return (s.text("the largest is ") + f"{s.square(raw)} = {largest}"
                 + s.text(": pivot ") + name)
     rule = s.text(": the tie rule takes the first, ") + name
     if len(e.tied) == 4:
@@ -259,7 +297,7 @@ def _choice(e, s):
 
 def _lines(e, s):
     """The steps of Explanation ``e``, one line each, in style ``s``."""
-    C, p = COMPONENTS, e.pivot
+    C, N, p = COMPONENTS, [s.name(c) for c in COMPONENTS], e.pivot
     arithmetic = "exact" if e.exact else f"decimals to {DIGITS} digits"
     yield s.text(f"Algorithm E.2.3, {arithmetic}, for ") + "M = " + s.matrix(e.M)
     yield s.text("E-42, the four terms:")
@@ -271,12 +309,12 @@ def _lines(e, s):
     if e.q is None:
         zero = not _is_positive(-e.terms[p])
         yield (f"{s.square(C[p])} = {term}" + ("" if zero else f" {s.le} 0")
-               + s.text(": cannot divide by ") + C[p])
+               + s.text(": cannot divide by ") + N[p])
         return
-    yield (f"{C[p]} = {s.over(s.sqrt(term), '2')} = {s.number(e.root)}"
+    yield (f"{N[p]} = {s.over(s.sqrt(term), '2')} = {s.number(e.root)}"
            + s.gap + s.text("(the positive root: ") + "q" + s.text(" and ") + s.minus + "q"
            + s.text(" are the same rotation)"))
-    yield s.text("E-43, the three relations with ") + C[p] + s.text(":")
+    yield s.text("E-43, the three relations with ") + N[p] + s.text(":")
     for r in range(4):
         if r != p:
             a, b = sorted((p, r))
@@ -284,9 +322,9 @@ def _lines(e, s):
             divisor = f"4{s.dot}{s.number(e.root)}"
             yield (s.indent + f"{s.product(C[a], C[b])} = {_formula(FORMULAS[p][r], s)} = "
                    f"{_formula(FORMULAS[p][r], s, e.M)} = {value}{s.implies}"
-                   f"{C[r]} = {s.over(value, divisor)} = {s.number(e.q[r])}")
-    result = f"q = ({', '.join(C)}) = ({', '.join(s.number(x) for x in e.q)})"
+                   f"{N[r]} = {s.over(value, divisor)} = {s.number(e.q[r])}")
+    result = f"q = ({', '.join(N)}) = ({', '.join(s.number(x) for x in e.q)})"
     if e.exact and not all(x.is_Rational for x in e.q):          # irrational: show decimals too
-        decimal = _style(exact=False, latex=s.latex).number
+        decimal = _style(exact=False, kind=s.kind).number
         result += f"{s.approx}({', '.join(decimal(x) for x in e.q)})"
     yield result

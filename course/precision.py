@@ -26,8 +26,8 @@ import numpy as np
 import sympy as sp
 from scipy.spatial.transform import Rotation
 
-from .relations import rotation_entries
-from .rotation import SingularityError, _as_array, _stack
+from quatlib.relations import rotation_entries
+from quatlib.validation import SingularityError, as_array, stack
 
 EPS = np.finfo(np.float64).eps
 """Machine epsilon of float64, 2⁻⁵², the unit of every error here."""
@@ -60,7 +60,7 @@ def exact_quaternions(q):
     q : array_like, shape (..., 4)
         Nonzero quaternions, scalar first, any length.
     """
-    q = _as_array(q, "a quaternion (q_s, q_i, q_j, q_k)", (4,))
+    q = as_array(q, "a quaternion (q_s, q_i, q_j, q_k)", (4,))
     with mpmath.workdps(DIGITS):
         return _normalized(_exact(q))
 
@@ -78,8 +78,8 @@ def exact_near_half_turns(axis, delta):
     delta : array_like, shape (...)
         How far short of a half-turn, in radians; broadcast against the axes.
     """
-    axis = _as_array(axis, "an axis (x, y, z)", (3,))
-    delta = _as_array(delta, "an angle in radians", ())
+    axis = as_array(axis, "an axis (x, y, z)", (3,))
+    delta = as_array(delta, "an angle in radians", ())
     with mpmath.workdps(DIGITS):
         half = _exact(delta)[..., None] / 2
         n = _normalized(_exact(axis))
@@ -92,7 +92,7 @@ def rounded_matrices(q_exact):
     """The rotation matrices R(q) (E-39) of exact quaternions, each entry rounded once to float64."""
     with mpmath.workdps(DIGITS):
         q = _normalized(q_exact)
-        return _stack(rotation_entries(*np.moveaxis(q, -1, 0))).astype(np.float64)
+        return stack(rotation_entries(*np.moveaxis(q, -1, 0))).astype(np.float64)
 
 
 def errors_in_eps(q, q_exact):
@@ -171,7 +171,7 @@ def sympy_from_matrix(M):
     term that rounds below 0 gives an imaginary component. The result is complex if any
     component is, else float.
     """
-    M = _as_array(M, "a 3×3 rotation matrix", (3, 3))
+    M = as_array(M, "a 3×3 rotation matrix", (3, 3))
     q = [sp.Quaternion.from_rotation_matrix(sp.Matrix(m)) for m in M.reshape(-1, 3, 3)]
     q = np.array([[complex(x.a), complex(x.b), complex(x.c), complex(x.d)] for x in q],
                  dtype=np.complex128).reshape(M.shape[:-2] + (4,))

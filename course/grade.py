@@ -1,12 +1,12 @@
 """Grade the notebooks students handed back: run each one, then judge every exercise.
 
-    python scripts/grade.py SUBMISSIONS [--out gradebook.csv] [--feedback DIR] [--timeout SECONDS]
+    python -m course.grade SUBMISSIONS [--out gradebook.csv] [--feedback DIR] [--timeout SECONDS]
 
 SUBMISSIONS/<student>/ holds one student's copies of the student-edition notebooks (same file
 names, anywhere below that folder; some may be missing). Each notebook runs in a fresh kernel,
 in a temporary copy of the student's folder, for at most SECONDS (default 120). Then, in the
-same kernel, every exercise of that notebook (`quatlib.exercises`) is judged by its self-check,
-called on the student's answer variables from a freshly loaded copy of quatlib, so that
+same kernel, every exercise of that notebook (`course.exercises`) is judged by its self-check,
+called on the student's answer variables from a freshly loaded copy of the course package, so that
 printed output, or a check redefined in the notebook, counts for nothing.
 
 Each exercise is "correct", "wrong", "not attempted", "error" (the notebook raised, hung, or
@@ -35,22 +35,22 @@ from nbclient import NotebookClient
 from nbclient.exceptions import CellExecutionError, CellTimeoutError
 from nbformat.v4 import new_code_cell
 
-from nbtools import (
-    NOTEBOOKS, ROOT, Parser, UsageError, read_notebook, run, write_atomic, write_notebook,
+from .exercises import EXERCISES, exercises_of
+from .notebooks import (
+    NOTEBOOKS, Parser, UsageError, packages, read_notebook, run, write_atomic, write_notebook,
 )
-from quatlib.exercises import EXERCISES, exercises_of
 
 STATUSES = ("correct", "wrong", "not attempted", "error", "missing")
 
 JUDGE = """\
-import importlib.util as _util, json as _json, sys as _sys
+import importlib as _importlib, importlib.util as _util, json as _json, sys as _sys
 _spec = _util.spec_from_file_location({name!r}, {init!r}, submodule_search_locations=[{package!r}])
-_quatlib = _util.module_from_spec(_spec)
-_sys.modules[{name!r}] = _quatlib
-_spec.loader.exec_module(_quatlib)
-print({marker!r} + _json.dumps(_quatlib.exercises.judge(globals(), {notebook!r})))
+_sys.modules[{name!r}] = _util.module_from_spec(_spec)
+_spec.loader.exec_module(_sys.modules[{name!r}])
+_exercises = _importlib.import_module({name!r} + ".exercises")
+print({marker!r} + _json.dumps(_exercises.judge(globals(), {notebook!r})))
 """
-"""The cell run after a student's notebook: a fresh copy of quatlib judges the answers."""
+"""The cell run after a student's notebook: a fresh copy of the course package judges the answers."""
 
 
 def _one_line(text):
@@ -58,8 +58,8 @@ def _one_line(text):
 
 
 def _judge_cell(notebook, marker):
-    package = ROOT / "quatlib"
-    return new_code_cell(JUDGE.format(name=f"_quatlib_grader_{marker}", init=str(package / "__init__.py"),
+    package = packages()[1]
+    return new_code_cell(JUDGE.format(name=f"_course_grader_{marker}", init=str(package / "__init__.py"),
                                       package=str(package), marker=marker, notebook=notebook))
 
 
@@ -178,7 +178,7 @@ def feedback(student, verdicts):
 
 def _refuse_instructor_files(path, what):
     resolved = path.resolve()
-    for folder in (NOTEBOOKS, ROOT / "quatlib"):
+    for folder in (NOTEBOOKS, *packages()):
         if resolved == folder.resolve() or folder.resolve() in resolved.parents:
             raise UsageError(f"refusing to write {what} {path} inside {folder}, which holds the "
                              "instructor's files")

@@ -14,8 +14,15 @@ from pathlib import Path
 
 import nbformat
 
-ROOT = Path(__file__).resolve().parent.parent
-NOTEBOOKS = ROOT / "notebooks"
+NOTEBOOKS = Path("notebooks")
+"""The instructor's notebooks, in the pack's folder, where the tools run (``python -m course.X``)."""
+
+
+def packages():
+    """The folders of the packages quatlib and course, as installed (the pack's own)."""
+    import course
+    import quatlib
+    return [Path(quatlib.__path__[0]), Path(course.__path__[0])]
 
 NOTES = "notes"
 """The tag of a speaker-notes cell (what to say, what to click, what the class should notice):
@@ -64,10 +71,10 @@ def read_notebook(path):
 
 def refuse_overlap(outdir, what, default):
     """UsageError if ``outdir`` is, contains or lies inside a folder of the instructor's
-    (notebooks/, quatlib/), or exists and is not a folder. ``what`` is what would be written
+    (notebooks/, quatlib/, course/), or exists and is not a folder. ``what`` is what would be written
     there ("the student edition"), ``default`` the folder to suggest instead."""
     out = Path(outdir).resolve()
-    for folder in (NOTEBOOKS, ROOT / "quatlib"):
+    for folder in (NOTEBOOKS, *packages()):
         mine = folder.resolve()
         if out == mine or mine in out.parents or out in mine.parents:
             raise UsageError(f"refusing to write {what} to {outdir}: it is, contains "

@@ -45,14 +45,12 @@ import nbformat
 import numpy as np
 import sympy as sp
 
-import student_edition
-from nbtools import NOTEBOOKS, ROOT, Parser, UsageError, read_notebook, refuse_overlap, run, \
-    write_atomic
-
 import quatlib as ql
-from quatlib.exercises import EXERCISES, exercises_of
-from quatlib.explain import FORMULAS
-from quatlib.relations import COMPONENTS
+from quatlib.relations import COMPONENTS, FORMULAS
+
+from . import edition
+from .exercises import EXERCISES, exercises_of
+from .notebooks import NOTEBOOKS, Parser, UsageError, read_notebook, refuse_overlap, run, write_atomic
 
 SIZES = {"": "A4", "-letter": "Letter"}
 """The PDF paper sizes, by the suffix of the file name."""
@@ -722,7 +720,7 @@ def build(out, due=None):
 
         with Browser(tmp / "pages") as browser:
             notebook_pages("instructor", instructor)
-            student_edition.build(tmp / "student")
+            edition.build(tmp / "student")
             students = {name: read_notebook(tmp / "student" / "notebooks" / name)
                         for name in sorted(os.listdir(tmp / "student" / "notebooks"))}
             notebook_pages("student", students)
@@ -751,7 +749,7 @@ def build(out, due=None):
 def main(argv=None):
     parser = Parser(description=__doc__,
                     epilog="Notebooks are read from notebooks/ and never written.")
-    parser.add_argument("out", nargs="?", type=Path, default=ROOT / "handouts",
+    parser.add_argument("out", nargs="?", type=Path, default=Path("handouts"),
                         help="folder to write the handouts to (default: %(default)s)")
     parser.add_argument("--due", metavar="TEXT",
                         help='the due date as the homework should state it ("Friday 14 March, '

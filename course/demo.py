@@ -17,13 +17,13 @@ import io
 
 import numpy as np
 
-from .cube import cube_names, cube_rotations
+from quatlib.cube import cube_names, cube_rotations
+from quatlib.extraction import choose_pivot, from_matrix, relation_matrix
+from quatlib.quaternion import from_axis_angle, to_axis_angle, to_matrix
+from quatlib.relations import COMPONENTS, relation_entries
+from quatlib.validation import TOL, SingularityError, as_array, as_rotation, check_flag, real, shown
+
 from .plots import AXIS_COLORS, COMPONENT_COLORS, TERM_LABELS, style_pivot_bars
-from .relations import COMPONENTS, relation_entries
-from .rotation import (
-    TOL, SingularityError, _as_array, _as_rotation, _check_flag, _real, _shown, choose_pivot,
-    from_axis_angle, from_matrix, relation_matrix, to_axis_angle, to_matrix,
-)
 
 
 class _Text(str):
@@ -119,20 +119,20 @@ def demo_state(M=None, *, axis=None, angle=None, digits=None, tol=TOL):
     if digits is not None and (isinstance(digits, bool) or not isinstance(digits, (int, np.integer))
                                or not 0 <= digits <= 16):
         raise ValueError(f"expected digits=None or a whole number of decimals from 0 to 16; "
-                         f"got {_shown(digits)}")
+                         f"got {shown(digits)}")
     if M is None:
-        axis = _as_array(axis, "an axis (x, y, z)", (3,))
-        angle = _as_array(angle, "an angle in radians", ())
+        axis = as_array(axis, "an axis (x, y, z)", (3,))
+        angle = as_array(angle, "an angle in radians", ())
         if axis.shape != (3,) or angle.shape != ():
             raise ValueError(f"expected one axis, shape (3,), and one angle; got shapes "
                              f"{axis.shape} and {angle.shape}")
         M = to_matrix(from_axis_angle(axis, angle))
-    M = _as_rotation(M, tol).copy()                # a copy: the result never aliases the input
+    M = as_rotation(M, tol).copy()                # a copy: the result never aliases the input
     if M.shape != (3, 3):
         raise ValueError(f"expected one rotation matrix, shape (3, 3); got shape {M.shape}")
     if digits is not None:
         try:
-            M = _as_rotation(M.round(digits), tol)
+            M = as_rotation(M.round(digits), tol)
         except ValueError as error:
             raise ValueError(f"M rounded to digits={digits} decimals: {error}") from None
     K = relation_matrix(M, tol=tol)
@@ -200,11 +200,11 @@ def live_state(name=SLIDERS, azimuth=30.0, elevation=20.0, degrees=120.0, printe
     names = cube_names()
     if not isinstance(name, str) or name != SLIDERS and name not in names:
         raise ValueError(f"expected name=SLIDERS or one of the 24 cube_names(), e.g. "
-                         f"{names[7]!r}; got {_shown(name)}")
-    azimuth, elevation, degrees = (_real(x, f"{what} to be a finite number (degrees)")
+                         f"{names[7]!r}; got {shown(name)}")
+    azimuth, elevation, degrees = (real(x, f"{what} to be a finite number (degrees)")
                                    for what, x in [("azimuth", azimuth), ("elevation", elevation),
                                                    ("degrees", degrees)])
-    digits = 8 if _check_flag(printed, "printed") else None
+    digits = 8 if check_flag(printed, "printed") else None
     if name == SLIDERS:
         a, e = np.radians(azimuth), np.radians(elevation)
         axis = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
@@ -305,8 +305,8 @@ class LiveFigure:
         artists to it and draw them over the background, which is drawn on the first call."""
         if not isinstance(state, dict) or not {"M", "terms"} <= state.keys():
             raise ValueError(f"expected a state from live_state or demo_state (a dict with M "
-                             f"and terms); got {_shown(state)}")
-        M, terms = _as_rotation(state["M"], TOL), np.asarray(state["terms"], dtype=float)
+                             f"and terms); got {shown(state)}")
+        M, terms = as_rotation(state["M"], TOL), np.asarray(state["terms"], dtype=float)
         if M.shape != (3, 3) or terms.shape != (4,):
             raise ValueError(f"expected the state of one rotation (M of shape (3, 3), four "
                              f"terms); got shapes {M.shape} and {terms.shape}")
@@ -434,7 +434,7 @@ def live_demo(name, azimuth, elevation, degrees, printed):
     for what, control in controls.items():
         if not isinstance(control, widgets.ValueWidget):
             raise ValueError(f"expected {what} to be an ipywidgets control with a value; "
-                             f"got {_shown(control)}")
+                             f"got {shown(control)}")
     figure = LiveFigure()
     summary, steps, image = widgets.HTML(), widgets.HTML(), widgets.HTML()
     keys = widgets.Output(layout={"height": "0px", "overflow": "hidden"})

@@ -31,9 +31,10 @@ import warnings
 
 import numpy as np
 
-from .cube import KINDS, cube_kinds
-from .relations import rotation_entries
-from .rotation import _as_rotation, _stack, from_matrix
+from quatlib.cube import KINDS, cube_kinds
+from quatlib.extraction import from_matrix
+from quatlib.relations import rotation_entries
+from quatlib.validation import as_rotation, stack
 
 EPS = np.finfo(np.float64).eps
 
@@ -283,7 +284,7 @@ def _judge(q, M, atol):
         return "zero quaternion"
     if abs(norm - 1) > atol:
         return f"not unit (|q| = {norm:.3g})"
-    if np.abs(_stack(rotation_entries(*q)) - M).max() > atol:       # R(q) of E-39, no rescaling
+    if np.abs(stack(rotation_entries(*q)) - M).max() > atol:       # R(q) of E-39, no rescaling
         return "wrong rotation"
     return "ok"
 
@@ -305,7 +306,7 @@ def outcome(f, M, *, atol=ATOL):
     >>> outcome(lambda M: [0, 0, 0, 0], M), outcome(lambda M: 1 / 0, M)
     ('zero quaternion', 'raises ZeroDivisionError')
     """
-    M = _as_rotation(M, 1e-6)
+    M = as_rotation(M, 1e-6)
     if M.shape != (3, 3):
         raise ValueError(f"expected one 3×3 rotation matrix; got shape {M.shape}")
     q, error = _call(f, M)
@@ -326,7 +327,7 @@ def outcomes(Ms, convs=None, *, atol=ATOL):
     atol : float
         See `outcome`.
     """
-    Ms = _as_rotation(Ms, 1e-6).reshape(-1, 3, 3)
+    Ms = as_rotation(Ms, 1e-6).reshape(-1, 3, 3)
     convs = conversions() if convs is None else convs
     return {name: [outcome(f, M, atol=atol) for M in Ms] for name, f in convs.items()}
 
@@ -461,7 +462,7 @@ def round_trip(f, Ms):
         if error is not None or q.shape != (4,) or not np.isfinite(q).all() or (
                 q.dtype.kind == "c" and (q.imag != 0).any()):
             return np.inf
-        worst = max(worst, np.abs(_stack(rotation_entries(*q.real)) - M).max() / EPS)
+        worst = max(worst, np.abs(stack(rotation_entries(*q.real)) - M).max() / EPS)
     return worst
 
 

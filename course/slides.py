@@ -3,7 +3,7 @@
 Run it on every notebook after changing one (it changes only cell metadata, never a
 cell's source or outputs), and the test suite checks that it was run:
 
-    .venv/bin/python scripts/slides.py notebooks/*.ipynb
+    .venv/bin/python -m course.slides notebooks/*.ipynb
 
 The rule, in order:
 
@@ -13,7 +13,7 @@ The rule, in order:
 - a markdown cell starting with ``# `` or ``## `` (a title or a section) starts a slide;
 - a markdown cell starting with ``### `` (an exercise, a step), or any other markdown
   cell that follows a shown code cell (the next idea), starts a subslide;
-- a code cell that draws a figure (it calls ``ql.show``) and follows a shown code cell starts
+- a code cell that draws a figure (it calls ``plots.show``) and follows a shown code cell starts
   a subslide, so that a figure never shares a slide with another cell's output;
 - a code cell of imports only (every notebook's second cell) is skipped, not shown;
 - every other cell continues the slide it is on (``-``).
@@ -26,7 +26,7 @@ and each is written atomically.
 """
 
 
-from nbtools import Parser, is_notes, read_notebook, run, write_notebook
+from .notebooks import Parser, is_notes, read_notebook, run, write_notebook
 
 RISE = {"scroll": True, "theme": "white"}
 """The notebook-level RISE settings this sets (they override JupyterLab's RISE settings)."""
@@ -48,7 +48,7 @@ def slide_type(cell, previous=None):
     'skip'
     >>> slide_type(new_code_cell("ql.from_matrix(M1)"))
     '-'
-    >>> slide_type(new_code_cell('ql.show(fig, "The 24.")'), previous=new_code_cell("print(t)"))
+    >>> slide_type(new_code_cell('plots.show(fig, "The 24.")'), previous=new_code_cell("print(t)"))
     'subslide'
     >>> slide_type(new_markdown_cell("Say: ...", metadata={"tags": ["notes"]}))
     'notes'
@@ -84,8 +84,8 @@ def _shown_code(cell):
 
 
 def _draws(cell):
-    """Whether code cell ``cell`` draws a figure: it ends in ``ql.show(fig, alt)``."""
-    return "ql.show(" in cell.source
+    """Whether code cell ``cell`` draws a figure: it ends in ``plots.show(fig, alt)``."""
+    return "plots.show(" in cell.source
 
 
 def _imports(cell):
