@@ -9,6 +9,7 @@ ways: plain text (``str``), LaTeX (`Explanation.latex`, which JupyterLab shows) 
 
 import html
 import re
+import sys
 from dataclasses import dataclass
 from fractions import Fraction
 from types import SimpleNamespace
@@ -24,18 +25,22 @@ DIGITS = 8
 """Significant digits of the decimals shown for a float matrix."""
 
 
+def _is_exact(x):
+    """Whether ``x`` is an exact number: an int, a Fraction or an exact sympy number."""
+    if isinstance(x, (bool, np.bool_)):
+        return False
+    if isinstance(x, (int, np.integer, Fraction)):
+        return True
+    sp = sys.modules.get("sympy")           # a sympy number comes only from an imported sympy
+    return sp is not None and isinstance(x, sp.Expr) and x.is_number and not x.has(sp.Float)
+
+
 def _exact(x):
-    """``x`` as an exact sympy number (int, Fraction, exact sympy), or None for a float."""
-    if isinstance(x, (float, np.floating)):
-        return None
+    """An exact number (`_is_exact`) as sympy's."""
     import sympy as sp                      # only for exact entries: importing stays fast
-    if isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_)):
-        return sp.Integer(int(x))
     if isinstance(x, Fraction):
         return sp.Rational(x.numerator, x.denominator)
-    if isinstance(x, sp.Expr) and x.is_number and not x.has(sp.Float):
-        return x
-    return None
+    return sp.Integer(int(x)) if isinstance(x, (int, np.integer)) else x
 
 
 def _is_positive(x):
@@ -151,8 +156,9 @@ def explain(M, *, pivot=None, tol=TOL):
     if floats.shape != (3, 3):
         raise ValueError(f"explain shows the steps for one matrix, shape (3, 3); got shape "
                          f"{floats.shape}: pass one item of the stack, e.g. M[0]")
-    entries = [_exact(x) for x in np.asarray(M, dtype=object).flat]
-    exact = all(x is not None for x in entries)
+    given = list(np.asarray(M, dtype=object).flat)
+    exact = all(map(_is_exact, given))
+    entries = [_exact(x) for x in given] if exact else None
     m = [entries[3 * r:3 * r + 3] for r in range(3)] if exact else floats.tolist()
     K = relation_entries(m)
     terms = tuple(K[p][p] for p in range(4))
