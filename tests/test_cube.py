@@ -4,6 +4,7 @@ import collections
 import re
 
 import numpy as np
+import sympy as sp
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
@@ -56,6 +57,18 @@ def test_matches_eigenvector_of_relation_matrix(M):
     values, vectors = np.linalg.eigh(ql.relation_matrix(M))
     assert_allclose(values, [0, 0, 0, 4], rtol=0, atol=8 * EPS)
     assert_equal_up_to_sign(ql.from_matrix(M), vectors[:, -1], atol=4 * EPS)
+
+
+@pytest.mark.parametrize("M, name", list(zip(CUBE, NAMES)), ids=IDS)
+def test_the_name_is_the_rotation(M, name):
+    """The axis and angle the name states give M exactly, by Rodrigues' formula in sympy
+    (R = cos θ I + sin θ [n]× + (1 - cos θ) n nᵀ), with no quatlib function in between."""
+    axis, angle = axis_angle_from_name(name)
+    n = sp.Matrix(axis.tolist()) / sp.sqrt(int(axis @ axis))
+    theta = sp.pi * sp.Rational(round(np.degrees(angle)), 180)
+    cross = sp.Matrix([[0, -n[2], n[1]], [n[2], 0, -n[0]], [-n[1], n[0], 0]])
+    R = sp.cos(theta) * sp.eye(3) + sp.sin(theta) * cross + (1 - sp.cos(theta)) * n * n.T
+    assert sp.simplify(R - sp.Matrix(M.tolist())) == sp.zeros(3, 3)
 
 
 @pytest.mark.parametrize("M, name", list(zip(CUBE, NAMES)), ids=IDS)

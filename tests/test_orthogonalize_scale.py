@@ -74,8 +74,11 @@ def test_subnormal_matrices_give_the_rotation_nearest_what_is_left_of_them():
 
 @pytest.mark.parametrize("scale", [1e155, 1e-110, 1e300, 1e-300])
 def test_det_m_of_a_scaled_rotation_is_decided_positive(scale):
-    """det(1e155 R) overflows and det(1e-110 R) underflows: once refused as "det M = nan"/"= 0"."""
-    ql.from_matrix(scale * random_rotations(20, 5), orthogonalize=True)
+    """det(1e155 R) overflows and det(1e-110 R) underflows: once refused as "det M = nan"/"= 0".
+    A positive scale changes nothing: the rotation is R itself."""
+    R = random_rotations(20, 5)
+    q = ql.from_matrix(scale * R, orthogonalize=True)
+    assert_allclose(ql.to_matrix(q), R, rtol=0, atol=8 * EPS)
 
 
 @pytest.mark.parametrize("scale, det", [(1e200, "-1e+600"), (1e-200, "-1e-600"), (1, "-1")])
