@@ -1,88 +1,137 @@
-"""Build the student edition of HW1: a folder that can be handed to students on its own.
+"""Build a release of HW1 for students: a folder that can be handed out on its own.
 
-    python -m course.edition [OUTDIR]        (default: student/, next to notebooks/)
+    python -m course.edition OUTDIR [--release homework|after-due]     (default: homework)
 
-OUTDIR gets every notebook of notebooks/ that has an exercise (`quatlib.exercises`), without
-its cells tagged "solution" and its speaker notes (markdown cells tagged "notes", which are
-the instructor's, whether or not they are in a solution), and with every output, execution count and stored widget state
-cleared; a short student README (how to install and open, how the self-checks work); and
-what the notebooks need to run: quatlib, pyproject.toml and environment.txt. Notebooks with
-no exercise (the lecture demo) are left out: they are the instructor's to show.
+The **homework** release is what the students get when HW1 is set: notebooks 01-03, the
+homework's four steps, and a library that answers none of their exercises (no E.2.3, no list
+of the 24, no explain of a matrix, no answer keys); the homework's two worked examples come as
+their stored steps. The **after-due** release adds notebooks 04, 06 and 07 and the whole of
+quatlib, whose exercises use it. Each is made of whole modules, from the list in `RELEASES`,
+with its own environment.txt (only what its notebooks import), a pyproject.toml that installs
+just those modules, and a README that says what the release holds and what you may use.
 
-It refuses an OUTDIR that is, contains or lies inside notebooks/ or quatlib/ (the instructor's
-files), reads and validates every notebook before it writes anything, and writes each file
-atomically.
+Every notebook loses its cells tagged "solution" and its speaker notes (markdown cells tagged
+"notes"), and every output, execution count and stored widget state; in the homework release
+a code cell tagged "worked" becomes a markdown cell holding the output it stored in the
+instructor's notebook (the steps of Example ① and Example E-4, as quatlib computed them).
+
+It refuses an OUTDIR that is, contains or lies inside notebooks/, quatlib/ or course/ (the
+instructor's files), reads and validates every notebook before it writes anything, and writes
+each file atomically.
 """
 
 import copy
-import shutil
+from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
-from .exercises import exercises_of
+import nbformat
+
 from .notebooks import (
-    NOTEBOOKS, Parser, is_notes, packages, read_notebook, refuse_overlap, run, write_atomic,
-    write_notebook,
+    NOTEBOOKS, Parser, UsageError, is_notes, packages, read_notebook, refuse_overlap, run,
+    write_atomic, write_notebook,
 )
 
 SOLUTION = "solution"
+WORKED = "worked"
 
-README = """\
-# HW1: Looking for quaternion singularities (student edition)
 
-These notebooks work the homework step by step. Each exercise has a cell for your answer
-(`... = None`), and a self-check cell below it, `ql.check("N.M", answer)`.
+@dataclass(frozen=True)
+class Release:
+    """What one release holds: ``notebooks`` by file name, ``library`` whole modules (paths
+    in the pack), the packages its environment file pins (`environment`, compiled from
+    ``requirements``), what its README lists as the tools a student may use, and whether
+    worked cells stay code (the release has quatlib.explanation) or become their output."""
 
-## Open the notebooks
+    name: str
+    notebooks: tuple
+    library: tuple
+    requirements: tuple
+    environment: str
+    tools: str
+    worked_as_code: bool
 
-In this folder, once (Python 3.10 or newer; on Debian or Ubuntu also `apt install python3-venv`):
 
-```bash
-python3 -m venv .venv
-.venv/bin/python -m pip install -r environment.txt
-```
+HOMEWORK_LIBRARY = (
+    "quatlib/__init__.py", "quatlib/validation.py", "quatlib/relations.py",
+    "quatlib/quaternion.py", "quatlib/inspection.py", "quatlib/symbolic.py",
+    "course/__init__.py", "course/work.py", "course/plots.py",
+    "course/checks/__init__.py", "course/checks/homework.py",
+)
+"""The homework release's library: R(q) and axis-angle, the E-39/E-42/E-43 relations (also in
+sympy), det and the axis images, plots of numbers you have, the self-checks of 01-03."""
 
-then, every time:
+AFTER_DUE_LIBRARY = HOMEWORK_LIBRARY + (
+    "quatlib/extraction.py", "quatlib/cube.py", "quatlib/opk.py", "quatlib/explanation.py",
+    "course/pictures.py", "course/audit.py", "course/precision.py",
+    "course/checks/after_due.py",
+)
 
-```bash
-.venv/bin/python -m jupyter lab notebooks
-```
-
-(On Windows: `.venv\\Scripts\\python` instead of `.venv/bin/python`.) Work through them
-in order: {notebooks}.
-
-## The self-checks
-
-Replace the `None` in an answer cell, run it, then run the check below it. The check
-answers in one line:
-
-- `not attempted yet: ...` while the answer is still `None`;
-- `correct: ...` once it is right;
-- otherwise what is wrong with the answer you gave: the first step that went wrong, never
-  the answer itself. Run the check again with the same answer, or with `hint=True`
-  (`ql.check("3.1", q18, hint=True)`), for a further hint.
-
-Any reasonable form of an answer counts: a list, a tuple, a set, a range or a numpy array
-of matrix numbers; numpy, sympy or plain numbers; decimals rounded by hand where a
-quaternion is asked for.
-
-## Handing in
-
-Before you hand in, run every notebook top to bottom in a fresh kernel ("Kernel", "Restart
-Kernel and Run All Cells") and save it. Your instructor grades the answers by running your
-notebooks and checking the answer variables, not the printed output, so an answer counts
-only if the notebook runs without an error and leaves it in its variable.
-"""
+RELEASES = {
+    "homework": Release(
+        "homework", ("01_relations.ipynb", "02_the_24_matrices.ipynb",
+                     "03_extracting_quaternions.ipynb"),
+        HOMEWORK_LIBRARY, ("numpy", "sympy", "matplotlib", "jupyterlab"),
+        "environments/homework.txt",
+        "- R(q), E-39: `ql.to_matrix(q)`; axis and angle (E-35, E-36): `ql.from_axis_angle`, "
+        "`ql.to_axis_angle`\n"
+        "- the relations E-39, E-42 and E-43 in sympy: `ql.symbolic.rotation_matrix()`, "
+        "`ql.symbolic.relation_matrix(M)` (K, any matrix of numbers or symbols), "
+        "`ql.symbolic.pivot_formulas(p)`; the same written once for numbers: "
+        "`quatlib.relations`\n"
+        "- writing matrices down by inspection: `ql.from_axis_images`, and `ql.det_exact`\n"
+        "- plots of the terms you computed: `course.plots.plot_terms`, "
+        "`plot_terms_vs_angle`, `show`\n"
+        "- your own 24, from notebook 02 to 03: `save_24`, `load_24` (`course.work`)\n"
+        "- the self-checks: `check(...)`",
+        worked_as_code=False),
+    "after-due": Release(
+        "after-due", ("01_relations.ipynb", "02_the_24_matrices.ipynb",
+                      "03_extracting_quaternions.ipynb", "04_precision.ipynb",
+                      "06_omega_phi_kappa.ipynb", "07_library_audit.ipynb"),
+        AFTER_DUE_LIBRARY,
+        ("numpy", "sympy", "matplotlib", "jupyterlab", "scipy", "transforms3d",
+         "pytransform3d", "numpy-quaternion", "pyquaternion", "spatialmath-python", "ahrs"),
+        "environments/after-due.txt",
+        "- all of quatlib: `ql.from_matrix` (algorithm E.2.3), `ql.explain(M)` (its steps), "
+        "`ql.cube_rotations()` (the 24), `ql.to_opk` and `ql.from_opk` (ω, φ, κ), and the "
+        "homework's tools\n"
+        "- the library audit of notebooks 04 and 07: `course.audit`, `course.precision`\n"
+        "- pictures of rotations: `course.pictures`; plots: `course.plots`\n"
+        "- the self-checks: `check(...)`",
+        worked_as_code=True),
+}
 
 
 def is_solution(cell):
     return SOLUTION in cell.metadata.get("tags", [])
 
 
-def student_edition(nb):
+def _stored(cell):
+    """The output a worked cell stored, as markdown: its LaTeX, or its text in a code block."""
+    parts = []
+    for output in cell.get("outputs", []):
+        data = output.get("data", {})
+        if "text/latex" in data:
+            parts.append(data["text/latex"])
+        elif output.get("name") == "stdout" or "text/plain" in data:
+            text = output.get("text") or data.get("text/plain", "")
+            parts.append("```text\n" + text.rstrip("\n") + "\n```")
+    if not parts:
+        raise UsageError(f"a cell tagged {WORKED!r} stored no output to show: {cell.source[:60]!r}")
+    return "\n\n".join(parts)
+
+
+def student_edition(nb, worked_as_code=True):
     """The student edition of notebook ``nb`` (an nbformat v4 notebook), as a new notebook."""
     nb = copy.deepcopy(nb)
     nb.cells = [cell for cell in nb.cells if not (is_solution(cell) or is_notes(cell))]
-    for cell in nb.cells:
+    for n, cell in enumerate(nb.cells):
+        if cell.cell_type == "code" and WORKED in cell.metadata.get("tags", []) \
+                and not worked_as_code:
+            worked = nbformat.v4.new_markdown_cell(_stored(cell), metadata=cell.metadata)
+            worked.id = cell.id
+            nb.cells[n] = cell = worked
         if cell.cell_type == "code":
             cell.outputs = []
             cell.execution_count = None
@@ -90,57 +139,67 @@ def student_edition(nb):
     return nb
 
 
-def _refuse_overlap(outdir):
-    """UsageError if ``outdir`` is, contains or lies inside a folder of the instructor's."""
-    refuse_overlap(outdir, "the student edition", "student/")
+def _template(name):
+    return resources.files("course").joinpath("templates", name).read_text(encoding="utf-8")
 
 
-RELEASE = ("quatlib", "course/__init__.py", "course/checks.py", "course/plots.py",
-           "course/precision.py", "course/audit.py")
-"""What the student edition copies of the library, whole modules and packages: quatlib, and of
-the course package the self-checks and what the notebooks use. Never the declarations, the
-answer keys, the tools or the demo."""
+def readme(release):
+    """The release's README: install, open, the notebooks, what you may use, checks, handing in."""
+    names = ", ".join(Path(name).stem for name in release.notebooks)
+    return _template("release-README.md").format(release=release.name, notebooks=names,
+                                                  tools=release.tools)
 
 
-def build(outdir):
-    """Write the student edition to ``outdir``; returns the notebooks written, by name."""
+def pyproject(release):
+    """The release's pyproject.toml: its own packages and dependencies, nothing else."""
+    packages = sorted({str(Path(p).parent).replace("/", ".") for p in release.library})
+    return _template("release-pyproject.toml").format(
+        release=release.name, packages=", ".join(f'"{p}"' for p in packages),
+        dependencies=", ".join(f'"{d}"' for d in release.requirements))
+
+
+def build(outdir, release="homework", notebooks=NOTEBOOKS):
+    """Write ``release`` (a name of `RELEASES`) to ``outdir``; returns the notebooks written."""
     outdir = Path(outdir)
-    _refuse_overlap(outdir)
-    notebooks = {path.name: read_notebook(path) for path in sorted(NOTEBOOKS.glob("*.ipynb"))}
-    editions = {name: student_edition(nb) for name, nb in notebooks.items()
-                if exercises_of(name)}
+    if release not in RELEASES:
+        raise UsageError(f"expected a release, one of {', '.join(RELEASES)}; got {release!r}")
+    release = RELEASES[release]
+    refuse_overlap(outdir, "the student edition", "student/")
+    given = {path.name: read_notebook(path) for path in sorted(Path(notebooks).glob("*.ipynb"))}
+    missing = [name for name in release.notebooks if name not in given]
+    if missing:
+        raise UsageError(f"{notebooks}: no {', '.join(missing)}, which the {release.name} "
+                         "release holds")
+    editions = {name: student_edition(given[name], release.worked_as_code)
+                for name in release.notebooks}
+    sources = {p.name: p for p in packages()}
+    library = {item: (sources[item.split("/")[0]] / item.split("/", 1)[1]).read_text(
+        encoding="utf-8") for item in release.library}
+    environment = Path(release.environment).read_text(encoding="utf-8")
     (outdir / "notebooks").mkdir(parents=True, exist_ok=True)
     for name, nb in editions.items():
         write_notebook(outdir / "notebooks" / name, nb)
-    names = ", ".join(Path(name).stem for name in editions)
-    write_atomic(outdir / "README.md", README.format(notebooks=names))
-    for name in ("pyproject.toml", "environment.txt"):
-        write_atomic(outdir / name, Path(name).read_text(encoding="utf-8"))
-    sources = {p.name: p for p in packages()}
-    for item in RELEASE:
-        package, _, module = item.partition("/")
-        source, target = sources[package] / module, outdir / item
-        if source.is_dir():
-            staging = outdir / f".{package}.tmp"
-            shutil.rmtree(staging, ignore_errors=True)
-            shutil.copytree(source, staging, ignore=shutil.ignore_patterns("__pycache__"))
-            shutil.rmtree(target, ignore_errors=True)
-            staging.rename(target)
-        else:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            write_atomic(target, source.read_text(encoding="utf-8"))
+    for item, text in library.items():
+        (outdir / item).parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(outdir / item, text)
+    write_atomic(outdir / "README.md", readme(release))
+    write_atomic(outdir / "pyproject.toml", pyproject(release))
+    write_atomic(outdir / "environment.txt", environment)
     return list(editions)
 
 
 def main(argv=None):
     parser = Parser(description=__doc__,
-                                     epilog="Notebooks are read from notebooks/ and never written.")
+                    epilog="Notebooks are read from notebooks/ and never written.")
     parser.add_argument("outdir", nargs="?", type=Path, default=Path("student"),
-                        help="folder to write the student edition to (default: %(default)s)")
-    outdir = parser.parse_args(argv).outdir
-    for name in build(outdir):
-        print(outdir / "notebooks" / name)
-    print(outdir / "README.md")
+                        help="folder to write the release to (default: %(default)s)")
+    parser.add_argument("--release", default="homework", choices=list(RELEASES),
+                        help="which release (default: %(default)s): homework when HW1 is set, "
+                             "after-due once it is due")
+    args = parser.parse_args(argv)
+    for name in build(args.outdir, args.release):
+        print(args.outdir / "notebooks" / name)
+    print(args.outdir / "README.md")
 
 
 if __name__ == "__main__":

@@ -7,6 +7,8 @@ a notebook would assign them; each ``show_*`` turns them into the HTML of the an
 """
 
 import html
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,14 +48,16 @@ def show_numbers(numbers):
 
 
 def key_sum_of_terms():
-    K = ql.symbolic.relation_matrix()
-    return (K[0, 0] + K[1, 1] + K[2, 2] + K[3, 3],)
-
-
-def show_sum_of_terms(total):
     import sympy as sp
-    return (f"<p>$K_{{00}} + K_{{11}} + K_{{22}} + K_{{33}} = {sp.latex(total)}$, which "
-            f"sympy expands to <strong>{esc(sp.expand(total))}</strong>.</p>")
+    K = ql.symbolic.relation_matrix()
+    terms = [K[p, p] for p in range(4)]
+    return terms, sp.expand(sum(terms))
+
+
+def show_sum_of_terms(terms, total):
+    import sympy as sp
+    return (f"<p>${' + '.join(f'({sp.latex(x)})' for x in terms)} = {sp.latex(total)}$: the "
+            f"four E-42 terms sum to <strong>{esc(total)}</strong>.</p>")
 
 
 def key_24():
@@ -77,13 +81,15 @@ def show_orthogonal(products):
             f"{'every product is exactly the identity' if identity else 'NOT ALL I'}.</p>")
 
 
-def key_quaternion_18():
-    return (ql.from_matrix(ql.cube_rotations()[18]),)
+def key_by_hand():
+    from .checks.homework import M_HAND
+    return (ql.from_matrix(M_HAND),)
 
 
-def show_quaternion_18(q18):
-    steps = ql.explain(ql.cube_rotations()[18])
-    return (f"<p>q18 = <strong>{esc(quaternion(steps.q))}</strong>, by these steps:</p>"
+def show_by_hand(q_hand):
+    from .checks.homework import M_HAND
+    steps = ql.explain(M_HAND)
+    return (f"<p>q_hand = <strong>{esc(quaternion(steps.q))}</strong>, by these steps:</p>"
             f'<div class="math-display">{steps.latex()}</div>')
 
 
@@ -110,11 +116,96 @@ def show_four_way_ties(signs):
 
 
 def key_all_quaternions():
-    return (ql.from_matrix(ql.cube_rotations()),)
+    return ql.from_matrix, ql.from_matrix(ql.cube_rotations())
 
 
-def show_all_quaternions(q24):
-    return "<p>The q column of the table above, in <code>cube</code>'s order.</p>"
+def show_all_quaternions(e23, q24):
+    return ("<p>Algorithm E.2.3 as a function (<code>ql.from_matrix</code>), and the q column "
+            "of the table above, in <code>cube</code>'s order.</p>")
+
+
+# --- the hidden tests of a student's E.2.3 -----------------------------------------------------
+
+@dataclass(frozen=True)
+class Hidden:
+    """Cases a student never saw, for a function they wrote: ``function`` is its variable
+    in the notebook; ``cases()`` gives ``(description, input)`` pairs, each input one call;
+    `judge` says in words which kind of case failed, never the expected value."""
+
+    function: str
+    cases: Callable
+
+    def inputs(self):
+        return [x for _, x in self.cases()]
+
+    def judge(self, outcomes):
+        """None if every case passed, else what failed, in one line. ``outcomes`` holds, per
+        case, ``{"value": q}``, ``{"raised": "TypeError: ..."}`` or ``{"timeout": True}``; None
+        if the cases could not be run."""
+        cases = self.cases()
+        if outcomes is None or len(outcomes) != len(cases):
+            return f"its hidden cases could not be run on {self.function}"
+        failed = [(what, problem) for (what, M), outcome in zip(cases, outcomes)
+                  for problem in [_judge_e23(M, outcome)] if problem]
+        if not failed:
+            return None
+        what, problem = failed[0]
+        return (f"{len(failed)} of the {len(cases)} hidden cases of {self.function} fail; the "
+                f"first, {what}: {problem}")
+
+
+def _judge_e23(M, outcome):
+    """What is wrong with one outcome of e23 on M (one matrix or a stack), in words; None if right."""
+    if "timeout" in outcome:
+        return "it did not finish in time"
+    if "raised" in outcome:
+        return f"it raised {outcome['raised'][:80]}"
+    expected = ql.from_matrix(M)
+    try:
+        q = np.asarray(outcome.get("value"), dtype=float)
+    except (TypeError, ValueError):
+        return "it returned something that is not numbers"
+    if q.shape != expected.shape:
+        return f"it returned shape {q.shape}, not {expected.shape}"
+    if not np.isfinite(q).all():
+        return "it returned NaN or infinity (a division by zero?)"
+    for q1, e1 in zip(q.reshape(-1, 4), expected.reshape(-1, 4)):
+        if np.abs(q1 - e1).max() <= 1e-6:
+            continue
+        if np.abs(q1 + e1).max() <= 1e-6:
+            return "right up to sign: E.2.3 takes the pivot's root positive"
+        if np.abs(np.abs(q1) - np.abs(e1)).max() <= 1e-6:
+            c = ql.COMPONENTS[int(np.flatnonzero(np.sign(q1) != np.sign(e1))[0])]
+            return f"the sign of {c} is wrong"
+        c = ql.COMPONENTS[int(np.argmax(np.abs(np.abs(q1) - np.abs(e1))))]
+        return f"{c} is wrong by more than rounding (is the pivot the largest term?)"
+    return None
+
+
+def _e23_cases():
+    rng = np.random.default_rng(20130)
+    cases = [("a random rotation", ql.to_matrix(q / np.linalg.norm(q)))
+             for q in rng.standard_normal((5, 4))]
+    axes = [("a face axis", [1, 0, 0]), ("an edge axis", [1, 1, 0]), ("an edge axis", [0, 1, -1]),
+            ("a body diagonal", [1, -1, 1]), ("a random axis", rng.standard_normal(3))]
+    for name, axis in axes:
+        for how, angle in (("short of", np.pi - 1e-9), ("past", np.pi + 1e-9)):
+            M = ql.to_matrix(ql.from_axis_angle(axis, angle))
+            cases.append((f"a rotation 1e-9 {how} a half-turn about {name}", M))
+    from .checks.homework import EXAMPLE_E4
+    cases.append(("Example E-4 as printed (8 digits, not exactly orthogonal)", EXAMPLE_E4))
+    cube = ql.cube_rotations()
+    cases += [("one of the 24, given in another order", M) for M in cube[rng.permutation(24)]]
+    stack = ql.to_matrix(ql.from_axis_angle(rng.standard_normal((5, 3)), [0.3, 3.1, 1.0, 2.0,
+                                                                        np.pi]))
+    cases.append(("a stack of 5 rotations, shape (5, 3, 3)", stack))
+    return cases
+
+
+HIDDEN_E23 = Hidden("e23", _e23_cases)
+"""Exercise 3.4's hidden cases: random rotations, rotations 1e-9 short of and past a half-turn
+about face, edge, diagonal and random axes, Example E-4 as printed, the 24 in another order,
+and a stack."""
 
 
 def key_failing():
@@ -134,7 +225,7 @@ def key_gimbal_locked():
 
 
 def key_locked_angles():
-    from .checks import LOCKED_MATRIX
+    from .checks.after_due import LOCKED_MATRIX
     return ([tuple(float(a) for a in np.degrees(ql.to_opk(LOCKED_MATRIX, at_lock=kappa)))
              for kappa in (0, np.pi / 2)],)
 
@@ -146,5 +237,5 @@ def show_locked_angles(triples):
 
 def key_hughes_failures():
     from .audit import conversions, failures
-    from .checks import HUGHES
+    from .checks.after_due import HUGHES
     return (failures(ql.cube_rotations(), {HUGHES: conversions()[HUGHES]})[HUGHES],)

@@ -1,4 +1,5 @@
-"""Plot helpers: each draws on the matplotlib ``ax`` it is given and returns it.
+"""Plot helpers for numbers you have: each draws on the matplotlib ``ax`` it is given and
+returns it (figures of rotation matrices, which compute from M, are in `course.pictures`).
 
 They change no global state (no pyplot, no rcParams); make the figure yourself,
 e.g. ``fig, ax = plt.subplots(layout="constrained")``, and end the cell with
@@ -9,9 +10,6 @@ import textwrap
 
 import numpy as np
 
-from quatlib.extraction import choose_pivot, from_matrix, pivot_terms
-from quatlib.opk import from_opk
-from quatlib.quaternion import to_axis_angle
 from quatlib.relations import COMPONENTS
 
 COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
@@ -25,44 +23,18 @@ TERM_LABELS = tuple(f"$4{c}^2$" for c in COMPONENTS)
 EPS = np.finfo(np.float64).eps
 
 
-def _title(ax, title):
+def small_title(ax, title):
+    """A title in small print, wrapped at 20 characters (for a grid of small plots)."""
     if title is not None:
         ax.set_title(textwrap.fill(title, 20), fontsize="small")
-
-
-def plot_triad(ax, M, *, title=None):
-    """Draw where rotation M sends the axes: arrows X', Y', Z' over the dashed x, y, z.
-
-    The rotation axis is the thin black line. ``ax`` must be 3D:
-    ``plt.subplots(subplot_kw={"projection": "3d"})``.
-    """
-    if getattr(ax, "name", None) != "3d":
-        raise ValueError("plot_triad needs 3D axes, e.g. "
-                         f"plt.subplots(subplot_kw={{'projection': '3d'}}); got {type(ax).__name__}")
-    axis, angle = to_axis_angle(from_matrix(M))            # checks that M is a rotation
-    if np.ndim(angle) != 0:
-        raise ValueError(f"plot_triad draws one matrix, shape (3, 3); got shape {np.shape(M)}")
-    M = np.asarray(M, dtype=float)
-    if angle > 0:
-        ax.plot(*np.stack([-1.2 * axis, 1.2 * axis]).T, color="black", linewidth=0.8)
-    for j, (color, name) in enumerate(zip(AXIS_COLORS, "XYZ")):
-        e = np.eye(3)[j]
-        ax.plot(*np.stack([0 * e, e]).T, color="0.6", linestyle="--", linewidth=0.8)
-        ax.quiver(0, 0, 0, *M[:, j], color=color, linewidth=2, arrow_length_ratio=0.25)
-        ax.text(*(1.3 * M[:, j]), f"{name}'", color=color, ha="center", va="center",
-                fontsize="small")
-    ax.set(xlim=(-1, 1), ylim=(-1, 1), zlim=(-1, 1), xticks=[], yticks=[], zticks=[])
-    ax.set_box_aspect((1, 1, 1))
-    ax.view_init(elev=20, azim=30)
-    _title(ax, title)
-    return ax
 
 
 def style_pivot_bars(bars, terms):
     """Style the four bars of the E-42 ``terms`` of one rotation: the pivot's solid with a
     black edge, those that tie with it but lose the tie (ties go to the first) hatched, the
     rest pale. Bars already styled are restyled (the live demo of notebook 05 reuses them)."""
-    p = choose_pivot(terms)
+    terms = np.asarray(terms, dtype=float)
+    p = int(np.flatnonzero(terms == terms.max())[0])        # the largest; ties: the first
     for r, bar in enumerate(bars):
         pivot, tie = r == p, r != p and terms[r] == terms[p]
         bar.set_linewidth(1.5 if pivot else 0)
@@ -71,22 +43,27 @@ def style_pivot_bars(bars, terms):
     return p
 
 
-def plot_pivot_terms(ax, M, *, title=None):
-    """Bar chart of the four E-42 terms of one rotation M, the pivot highlighted.
+def plot_terms(ax, terms, *, title=None):
+    """Bar chart of the four E-42 terms of one rotation, the pivot highlighted: the largest
+    (ties: the first) solid with a black edge, those that tie with it but lose the tie
+    hatched, the rest pale.
 
-    The pivot's bar is solid with a black edge; bars that tie with it but lose
-    the tie (ties go to the first) are hatched; the rest are pale.
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    terms : array_like, shape (4,)
+        ``4q_s², 4q_i², 4q_j², 4q_k²`` of one rotation, as you computed them (E-42).
     """
-    terms = pivot_terms(M)
-    if terms.ndim != 1:
-        raise ValueError(f"plot_pivot_terms draws one matrix, shape (3, 3); got a stack "
-                         f"of shape {terms.shape[:-1]}")
+    terms = np.asarray(terms, dtype=float)
+    if terms.shape != (4,) or not np.isfinite(terms).all():
+        raise ValueError(f"plot_terms draws the four E-42 terms of one matrix, four finite "
+                         f"numbers; got shape {terms.shape}")
     bars = ax.bar(range(4), terms, color=COMPONENT_COLORS, edgecolor="black", linewidth=0)
     style_pivot_bars(bars, terms)
     ax.bar_label(bars, fmt="%.3g", fontsize="x-small")
     ax.set(xticks=range(4), xticklabels=TERM_LABELS, ylim=(0, 4.6), yticks=range(5))
     ax.tick_params(labelsize="x-small")
-    _title(ax, title)
+    small_title(ax, title)
     return ax
 
 
@@ -99,14 +76,14 @@ def plot_terms_vs_angle(ax, angles, terms):
     angles : array_like, shape (n,)
         Rotation angles in radians (plotted in degrees).
     terms : array_like, shape (n, 4)
-        The E-42 terms at each angle, as from `quatlib.pivot_terms`.
+        The E-42 terms at each angle, as you computed them (E-42).
     """
     degrees = np.degrees(np.asarray(angles, dtype=float))
     terms = np.asarray(terms, dtype=float)
     if terms.shape != degrees.shape + (4,) or degrees.ndim != 1:
         raise ValueError(f"expected angles of shape (n,) and terms of shape (n, 4); got "
                          f"{degrees.shape} and {terms.shape}")
-    pivots = choose_pivot(terms)
+    pivots = np.argmax(terms, axis=1)                      # the largest; ties: the first
     runs = np.flatnonzero(np.diff(pivots)) + 1
     for start, stop in zip(np.r_[0, runs], np.r_[runs, len(degrees) - 1]):
         ax.axvspan(degrees[start], degrees[stop], color=COMPONENT_COLORS[pivots[start]],
@@ -167,69 +144,6 @@ def plot_errors(ax, deltas, errors, *, no_answer=1e17):
     if not ax.xaxis_inverted():
         ax.invert_xaxis()
     ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1))
-    return ax
-
-
-# --- the photogrammetric angles ω, φ, κ (quatlib.opk) ----------------------------------
-
-OPK_NAMES = (r"\omega", r"\varphi", r"\kappa")
-"""The angles in mathtext, in the order of the three rotations."""
-
-
-def _opk_frames(omega, phi, kappa, t=1.0):
-    """The image axes (rows) after 0, 1, 2, 3 of the rotations, the current one done to t."""
-    return [from_opk(0, 0, 0), from_opk(t * omega, 0, 0), from_opk(omega, t * phi, 0),
-            from_opk(omega, phi, t * kappa)]
-
-
-def plot_opk_step(ax, omega, phi, kappa, step=3, *, title=None):
-    """Draw the image axes after ``step`` of the three rotations ω, φ, κ (radians) of
-    ``M = M_κ M_φ M_ω``, over the dashed object axes X, Y, Z.
-
-    Step 1 turns about X by ω, step 2 about the new y by φ, step 3 about the newest z by κ
-    (Manual of Photogrammetry; Wolf). The axes the rotations so far turned about are drawn
-    in black, labelled with their angle; dotted arcs show the path of the axes during this
-    step, faint lines where they were before it. The image axes are the rows of M (it maps
-    object to image coordinates). ``ax`` must be 3D:
-    ``plt.subplots(subplot_kw={"projection": "3d"})``.
-    """
-    if getattr(ax, "name", None) != "3d":
-        raise ValueError("plot_opk_step needs 3D axes, e.g. plt.subplots(subplot_kw="
-                         f"{{'projection': '3d'}}); got {type(ax).__name__}")
-    if isinstance(step, bool) or step not in (0, 1, 2, 3):
-        raise ValueError(f"expected step 0, 1, 2 or 3 (how many of ω, φ, κ are done); "
-                         f"got {step!r}")
-    shape = from_opk(omega, phi, kappa).shape[:-2]           # checks the angles
-    if shape:
-        raise ValueError(f"plot_opk_step draws one rotation: expected three angles (numbers); "
-                         f"got angles of shape {shape}")
-    omega, phi, kappa = float(omega), float(phi), float(kappa)
-    frames = _opk_frames(omega, phi, kappa)
-    for j, name in enumerate("XYZ"):
-        e = np.eye(3)[j]
-        ax.plot(*np.stack([0 * e, e]).T, color="0.6", linestyle="--", linewidth=0.8)
-        ax.text(*(1.12 * e), name, color="0.45", ha="center", va="center", fontsize="small")
-    for k in range(1, step + 1):                              # the axis of rotation k
-        a = frames[k - 1][(k - 1)]                            # X, then y₁, then z₂
-        ax.plot(*np.stack([-1.2 * a, 1.2 * a]).T, color="black", linewidth=1)
-        ax.text(*(-(1.3 + 0.2 * (k - 1)) * a), f"${OPK_NAMES[k - 1]}$", color="black",
-                ha="center", va="center")
-    if step:
-        before = frames[step - 1]
-        path = np.array([_opk_frames(omega, phi, kappa, t)[step]
-                         for t in np.linspace(0, 1, 25)])    # (25, 3 axes, 3)
-        for j, color in enumerate(AXIS_COLORS):
-            ax.plot(*np.stack([0 * before[j], before[j]]).T, color=color, alpha=0.3, linewidth=1)
-            ax.plot(*path[:, j].T, color=color, linestyle=":", linewidth=1.2)
-    sub = ("", "_1", "_2", "")[step] if step else ""
-    for j, (color, name) in enumerate(zip(AXIS_COLORS, "xyz")):
-        a = frames[step][j]
-        ax.quiver(0, 0, 0, *a, color=color, linewidth=2, arrow_length_ratio=0.2)
-        ax.text(*(1.3 * a), f"${name}{sub}$", color=color, ha="center", va="center")
-    ax.set(xlim=(-1, 1), ylim=(-1, 1), zlim=(-1, 1), xticks=[], yticks=[], zticks=[])
-    ax.set_box_aspect((1, 1, 1))
-    ax.view_init(elev=20, azim=-60)
-    _title(ax, title)
     return ax
 
 

@@ -1,8 +1,8 @@
 """The relations of E.2.3 in sympy, exactly: R(q) from q v q*, and K = 4 q qᵀ.
 
 The matrices come from the same definitions (`quatlib.relations`) as the numeric functions, so
-checking them here checks what `quatlib.to_matrix` and `quatlib.from_matrix` compute. Used by
-its own name, ``quatlib.symbolic.relation_matrix``.
+checking them here checks what those compute. Used by its own name,
+``quatlib.symbolic.relation_matrix``.
 """
 
 import sympy as sp

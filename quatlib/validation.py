@@ -26,8 +26,8 @@ TOL = 1e-6
 
 class SingularityError(ZeroDivisionError):
     """A division the input makes impossible: a forced pivot q_p whose E-42 term 4q_p² is
-    not positive (`quatlib.from_matrix`: E-43 would divide by zero), or gimbal lock,
-    cos φ <= tol (`quatlib.to_opk`: ω and κ are not separately defined).
+    not positive (E-43 would divide by zero), or gimbal lock of the angles ω, φ, κ,
+    cos φ <= tol (ω and κ are not separately defined).
 
     ``items`` lists the items of the stack that failed (``[()]`` for a single matrix).
     """
@@ -249,7 +249,7 @@ def rotations(M, m, tol, orthogonal=True):
     """Which items of M (..., 3, 3), with entries ``m`` (`entries`, any layout of the same
     values), are rotations: orthogonal within ``tol`` (unless ``orthogonal=False``) and with
     det > 0. Also returns `defects` ``err`` and ``det``. The one test of what a rotation is:
-    `as_rotation` and the block loop of `quatlib.from_matrix` both use it."""
+    `as_rotation` uses it, and so does every function that checks rotations block by block."""
     err, det = defects(m)
     fine = (err <= tol) if orthogonal else np.isfinite(err)
     if not (fine & (det > 0) & (err <= SURE)).all():            # the rounded det is unsure

@@ -27,7 +27,7 @@ import scipy
 from scipy.spatial.transform import Rotation
 
 import quatlib as ql
-from course import demo, plots
+from course import demo, pictures, plots
 from course import precision
 
 SEED = 2026
@@ -113,10 +113,10 @@ def full_redraw(state):
     pivot = ql.COMPONENTS[state["pivot"]]
     fig = plt.figure(figsize=(12, 7), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=(1.3, 1))
-    bars = plots.plot_pivot_terms(top.add_subplot(1, 2, 1), state["M"])
+    bars = pictures.plot_pivot_terms(top.add_subplot(1, 2, 1), state["M"])
     bars.set_title(f"E-42 terms: the largest, {pivot}, is the pivot")
     bars.tick_params(labelsize="medium")
-    plots.plot_triad(top.add_subplot(1, 2, 2, projection="3d"), state["M"], title=state["title"])
+    pictures.plot_triad(top.add_subplot(1, 2, 2, projection="3d"), state["M"], title=state["title"])
     left, right = bottom.subplots(1, 2)
     demo.plot_steps(left, state["steps"], title=f"E.2.3, pivot {pivot}")
     demo.plot_steps(right, [*state["q_s_steps"], state["verdict"]], title="always q_s")

@@ -37,7 +37,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import quatlib as ql
-from course import demo, plots
+from course import demo, pictures, plots
 from conftest import CUBE, EPS, NAMES, axis_angle_from_name, raises
 
 ABSENT = object()
@@ -848,10 +848,10 @@ TABLE = [
            "degrees": options("degrees", DEGREES, NOT_DEGREES),
            "printed": flags("printed")},
           live_state_problems, confirm_live_state, examples=6),
-    Entry("plot_pivot_terms", call_with_figure(plots.plot_pivot_terms), {"M": one_or_more_matrices()},
+    Entry("plot_pivot_terms", call_with_figure(pictures.plot_pivot_terms), {"M": one_or_more_matrices()},
           lambda M: rotation_problems(M, Arg(ql.TOL, clean=ql.TOL)) + one_matrix(M),
           confirm_pivot_bars, examples=8),
-    Entry("plot_triad", call_with_figure(plots.plot_triad, "3d"), {"M": one_or_more_matrices()},
+    Entry("plot_triad", call_with_figure(pictures.plot_triad, "3d"), {"M": one_or_more_matrices()},
           lambda M: rotation_problems(M, Arg(ql.TOL, clean=ql.TOL)) + one_matrix(M),
           confirm_triad, examples=6),
     Entry("to_opk", ql.to_opk,

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
 from conftest import CUBE, EPS, KINDS
-from course.checks import LOCKED_MATRIX
+from course.checks.after_due import LOCKED_MATRIX
 from course.exercises import exercise
 
 HALF_TURNS = [n for n, kind in enumerate(KINDS) if kind.endswith("half-turn")]
@@ -16,8 +16,8 @@ THIRD_TURNS = [n for n, kind in enumerate(KINDS) if kind == "third-turn"]
 
 
 def key(id):
-    [value] = exercise(id).key()
-    return value
+    """The key's last answer value (the one judged; 1.1's terms and 3.4's function come first)."""
+    return exercise(id).key()[-1]
 
 
 def test_1_1_the_four_terms_sum_to_4():
@@ -35,7 +35,7 @@ def test_2_2_every_product_is_exactly_the_identity():
     assert_array_equal(key("2.2"), np.broadcast_to(np.eye(3, dtype=int), (24, 3, 3)))
 
 
-def test_3_1_matrix_18_is_a_half_turn_about_x_plus_y():
+def test_3_1_m_hand_is_a_half_turn_about_x_plus_y():
     """q = (0, √2/2, √2/2, 0): the half-turn about (1, 1, 0)/√2, pivot q_i by the tie rule."""
     assert_allclose(key("3.1"), [0, np.sqrt(0.5), np.sqrt(0.5), 0], rtol=0, atol=EPS)
 
@@ -54,7 +54,8 @@ def test_3_3_the_eight_third_turns_with_the_signs_of_e43():
 
 
 def test_3_4_each_q_gives_its_matrix_with_the_pivot_positive():
-    q = key("3.4")
+    e23, q = exercise("3.4").key()
+    assert_allclose(e23(CUBE[18]), q[18], rtol=0, atol=EPS)
     assert_allclose(ql.to_matrix(q), CUBE, rtol=0, atol=4 * EPS)
     largest = np.argmax(np.round(np.abs(q), 12), axis=1)
     assert (q[np.arange(24), largest] > 0).all()

@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
-from course import checks, plots
+from course import checks, pictures, plots
+from course.checks import after_due
 from conftest import CUBE, EPS, assert_equal_up_to_sign, raises
 from quatlib import opk, symbolic
 
@@ -405,19 +406,19 @@ def figures():
 def test_plot_opk_step_returns_its_ax_and_changes_no_global_state(figures, step):
     ax = plt.subplots(subplot_kw={"projection": "3d"})[1]
     rc, figs = dict(mpl.rcParams), plt.get_fignums()
-    assert plots.plot_opk_step(ax, 0.5, 0.6, 0.7, step, title="t") is ax
+    assert pictures.plot_opk_step(ax, 0.5, 0.6, 0.7, step, title="t") is ax
     assert dict(mpl.rcParams) == rc and plt.get_fignums() == figs
     ax.figure.canvas.draw()
 
 
 def test_plot_opk_step_bad_input(figures):
     with raises("3D axes"):
-        plots.plot_opk_step(plt.subplots()[1], 0, 0, 0)
+        pictures.plot_opk_step(plt.subplots()[1], 0, 0, 0)
     ax = plt.subplots(subplot_kw={"projection": "3d"})[1]
     with raises("step 0, 1, 2 or 3"):
-        plots.plot_opk_step(ax, 0, 0, 0, 4)
+        pictures.plot_opk_step(ax, 0, 0, 0, 4)
     with raises("one rotation"):
-        plots.plot_opk_step(ax, [0, 1], 0, 0)
+        pictures.plot_opk_step(ax, [0, 1], 0, 0)
 
 
 def test_plot_opk_errors_returns_its_ax_and_checks_shapes(figures):
@@ -454,11 +455,11 @@ def test_exercise_6_1_wrong_answers_name_no_answer():
         assert str(n) not in missing.message
     assert "ones" not in checks.check("6.1", np.abs(CUBE[:, 2, 0]) == 1).message
     assert checks.check("6.1", None).status == "not attempted"
-    assert checks.check_gimbal_locked("3, 4").status == "wrong"
+    assert after_due.check_gimbal_locked("3, 4").status == "wrong"
 
 
 def test_exercise_6_2_correct_for_any_two_kappas():
-    omega, _, kappa = np.degrees(ql.to_opk(checks.LOCKED_MATRIX, at_lock=0))
+    omega, _, kappa = np.degrees(ql.to_opk(after_due.LOCKED_MATRIX, at_lock=0))
     difference = omega - kappa
     for k1, k2 in [(0, 30), (-100, 170.5), (12.25, 12.5)]:
         verdict = checks.check("6.2", [(k1 + difference, -90, k1), (k2 + difference, -90, k2)])
@@ -466,7 +467,7 @@ def test_exercise_6_2_correct_for_any_two_kappas():
 
 
 def test_exercise_6_2_wrong_answers():
-    omega, _, kappa = np.degrees(ql.to_opk(checks.LOCKED_MATRIX, at_lock=0))
+    omega, _, kappa = np.degrees(ql.to_opk(after_due.LOCKED_MATRIX, at_lock=0))
     right = (omega - kappa, -90, 0)
     cases = {
         "same κ": ([right, right], "same κ"),
@@ -478,14 +479,14 @@ def test_exercise_6_2_wrong_answers():
         "shape": ([right], "shape (2, 3)"),
     }
     for name, (answer, part) in cases.items():
-        verdict = checks.check_locked_angles(answer)
+        verdict = after_due.check_locked_angles(answer)
         assert verdict.status == "wrong" and part in verdict.message, (name, verdict)
         assert "\n" not in verdict.message
     assert checks.check("6.2", None).status == "not attempted"
 
 
 def test_exercise_6_2_matrix_is_a_read_only_locked_rotation():
-    M = checks.LOCKED_MATRIX
+    M = after_due.LOCKED_MATRIX
     with pytest.raises(ValueError):
         M[0, 0] = 1
     assert M[2, 0] == -1

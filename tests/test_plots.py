@@ -7,15 +7,15 @@ import pytest
 from numpy.testing import assert_array_equal
 
 import quatlib as ql
-from course import plots
+from course import pictures, plots
 from conftest import EXAMPLE_1, raises
 
 ANGLES = np.linspace(0, 2 * np.pi, 73)
 TERMS = ql.pivot_terms(ql.to_matrix(ql.from_axis_angle([1, 1, 1], ANGLES)))
 
 HELPERS = {   # name: (projection, draw on ax)
-    "plot_pivot_terms": (None, lambda ax: plots.plot_pivot_terms(ax, EXAMPLE_1, title="Example 1")),
-    "plot_triad": ("3d", lambda ax: plots.plot_triad(ax, EXAMPLE_1, title="Example 1")),
+    "plot_pivot_terms": (None, lambda ax: pictures.plot_pivot_terms(ax, EXAMPLE_1, title="Example 1")),
+    "plot_triad": ("3d", lambda ax: pictures.plot_triad(ax, EXAMPLE_1, title="Example 1")),
     "plot_terms_vs_angle": (None, lambda ax: plots.plot_terms_vs_angle(ax, ANGLES, TERMS)),
 }
 
@@ -44,7 +44,7 @@ def test_helper_returns_its_ax_and_changes_no_global_state(name):
 
 def test_pivot_terms_example_1_pivot_solid_and_tied_losers_hatched():
     """Example ①: four bars of height 1; bar 0 (the pivot) edged, bars 1-3 hatched."""
-    bars = plots.plot_pivot_terms(axes(), EXAMPLE_1).patches
+    bars = pictures.plot_pivot_terms(axes(), EXAMPLE_1).patches
     assert_array_equal([bar.get_height() for bar in bars], [1, 1, 1, 1])
     assert bars[0].get_linewidth() > 0 and not bars[0].get_hatch()
     assert all(bar.get_hatch() for bar in bars[1:])
@@ -52,7 +52,7 @@ def test_pivot_terms_example_1_pivot_solid_and_tied_losers_hatched():
 
 def test_pivot_terms_without_tie_hatches_nothing():
     """A quarter-turn about +z has terms (2, 0, 0, 2): q_s is the pivot, q_k hatched, no others."""
-    bars = plots.plot_pivot_terms(axes(), [[0, -1, 0], [1, 0, 0], [0, 0, 1]]).patches
+    bars = pictures.plot_pivot_terms(axes(), [[0, -1, 0], [1, 0, 0], [0, 0, 1]]).patches
     assert_array_equal([bar.get_height() for bar in bars], [2, 0, 0, 2])
     assert bars[0].get_linewidth() > 0
     assert [bool(bar.get_hatch()) for bar in bars] == [False, False, False, True]
@@ -61,7 +61,7 @@ def test_pivot_terms_without_tie_hatches_nothing():
 
 def test_triad_draws_three_arrows_and_three_dashed_axes():
     """Three quivers X', Y', Z' over three dashed reference axes."""
-    ax = plots.plot_triad(axes("3d"), EXAMPLE_1)
+    ax = pictures.plot_triad(axes("3d"), EXAMPLE_1)
     assert len(ax.collections) == 3
     assert sum(line.get_linestyle() == "--" for line in ax.lines) == 3
     assert sorted(text.get_text() for text in ax.texts) == ["X'", "Y'", "Z'"]
@@ -80,7 +80,7 @@ def test_terms_vs_angle_draws_the_four_terms():
 def test_triad_rejects_2d_axes():
     """plot_triad on ordinary axes says it needs 3D axes, and how to make them."""
     with raises("3D axes", "projection"):
-        plots.plot_triad(axes(), EXAMPLE_1)
+        pictures.plot_triad(axes(), EXAMPLE_1)
 
 
 @pytest.mark.parametrize("name", ["plot_pivot_terms", "plot_triad"])
@@ -88,7 +88,7 @@ def test_one_matrix_helpers_reject_a_stack(name):
     """plot_pivot_terms and plot_triad draw one matrix, not a stack."""
     projection = HELPERS[name][0]
     with raises("one matrix", "(2,"):
-        getattr(plots, name)(axes(projection), [EXAMPLE_1, EXAMPLE_1])
+        getattr(pictures, name)(axes(projection), [EXAMPLE_1, EXAMPLE_1])
 
 
 def test_terms_vs_angle_rejects_mismatched_shapes():

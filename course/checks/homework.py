@@ -1,0 +1,520 @@
+"""The self-checks of the homework's notebooks (01-03): each judges the student's own work.
+
+They know no answer. A quaternion is right when ``R(q)`` (E-39) gives its matrix back and its
+pivot component (the largest ``|component|``, ties to the first) is positive; a pivot is right
+when it is the largest of the matrix's own E-42 terms (ties: the first); the 24 are right when
+they are 24 different rotations that send the axes onto ± axes. Exercises 2.2 and 3.x are
+judged on the student's own matrices from exercise 2.1 (``my_24``, ``cube`` in notebook 03),
+so that a mistake there costs 2.1 only: an item of them that is no rotation is not judged
+here. Only what the homework release ships is used: R(q), the E-42/E-43 table, det.
+"""
+
+import numpy as np
+
+from quatlib.inspection import det_exact
+from quatlib.quaternion import to_matrix
+from quatlib.relations import COMPONENTS, relation_entries
+
+from . import Verdict, correct, exercise, floats, got, index_set, is_int, not_attempted, wrong
+
+ROUNDING = 1e-9
+"""How far a float entry may lie from 0 or ±1 and still count as it (a matrix computed
+with sines and cosines holds 6e-17 where it means 0)."""
+
+PLACES = 3
+"""Decimal places that count in a quaternion worked by hand: 0.707 for √2/2."""
+
+CLOSE = 0.6 * 10.0 ** -PLACES
+"""How far each component may be from the exact one: rounding to `PLACES` places, and a bit."""
+
+EXAMPLE_1 = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]])
+EXAMPLE_1_Q = (0.5, -0.5, -0.5, -0.5)
+"""Example ① of the homework and its answer, as the homework works it."""
+
+EXAMPLE_E4 = np.array([[0.8660254, 0.35355339, 0.35355339],
+                       [-0.5, 0.61237244, 0.61237244],
+                       [0.0, -0.70710678, 0.70710678]])
+EXAMPLE_E4_Q = (0.892399, -0.369644, 0.0990458, -0.239118)
+"""Example E-4 as printed (8 digits) and its quaternion as the textbook prints it (E-36)."""
+
+M_HAND = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]])
+"""The matrix of exercise 3.1, worked by hand (read-only)."""
+M_HAND.flags.writeable = False
+
+
+def _terms(M):
+    """The four E-42 terms of a float matrix (3, 3), from the one table (E-42)."""
+    K = relation_entries(M.tolist())
+    return np.array([K[p][p] for p in range(4)], dtype=float)
+
+
+def _pivot(values):
+    """The first of the largest of four values (within rounding): the tie rule."""
+    values = np.asarray(values, dtype=float)
+    return int(np.flatnonzero(values >= values.max() - 1e-9)[0])
+
+
+# --- notebook 01 -------------------------------------------------------------------------
+
+def _sympy():
+    import sympy as sp                              # only the check of 1.1 needs it
+    return sp
+
+
+def _expression(x):
+    """``x`` as an expanded sympy expression, or None if it is not one (or a number)."""
+    sp = _sympy()
+    if isinstance(x, (bool, np.bool_, str, bytes)) or x is None:
+        return None
+    try:
+        return sp.expand(sp.sympify(x, strict=True))
+    except (sp.SympifyError, TypeError, AttributeError, ValueError):
+        return None
+
+
+@exercise("1.1")
+def check_sum_of_terms(terms, total):
+    """Exercise 1.1: the four E-42 terms (the diagonal of K, in symbols) and their sum.
+
+    Examples
+    --------
+    >>> import quatlib as ql
+    >>> K = ql.symbolic.relation_matrix()
+    >>> check_sum_of_terms([K[0, 0], K[1, 1], K[2, 2], K[0, 0]], 4)
+    terms[3] is not 4q_k² = 1 − m11 − m22 + m33: take the four diagonal entries of K, in order
+    """
+    sp = _sympy()
+    from quatlib.symbolic import M, relation_matrix
+
+    verdict = not_attempted(terms, "the four E-42 terms, the diagonal of K")
+    if verdict:
+        return verdict
+    if not isinstance(terms, (list, tuple)) or len(terms) != 4:
+        return wrong(f"expected terms, a list of the four E-42 terms K[0, 0] ... K[3, 3]; got "
+                     f"{got(terms)}")
+    K = relation_matrix()
+    written = ("1 + m11 + m22 + m33", "1 + m11 − m22 − m33", "1 − m11 + m22 − m33",
+               "1 − m11 − m22 + m33")
+    for p, term in enumerate(terms):
+        expanded = _expression(term)
+        if expanded is None or expanded.free_symbols - set(M) or \
+                sp.expand(expanded - K[p, p]) != 0:
+            return wrong(f"terms[{p}] is not 4{COMPONENTS[p]}² = {written[p]}: take the four "
+                         "diagonal entries of K, in order")
+    verdict = not_attempted(total, "their sum, simplified by sympy")
+    if verdict:
+        return verdict
+    expanded = _expression(total)
+    if expanded is None:
+        return wrong(f"expected total, a sympy expression; got {got(total)}")
+    if sp.expand(expanded - sum(K[p, p] for p in range(4))) != 0:
+        return wrong(f"total expands to {sp.sstr(expanded)[:60]}, which is not the sum of your "
+                     "four terms: add them, each once")
+    return correct("the four E-42 terms sum to 4 for every matrix: each of m11, m22, m33 "
+                   "comes twice with +, twice with −")
+
+
+# --- notebook 02 -------------------------------------------------------------------------
+
+def _matrices(Ms):
+    """``Ms`` as a float array (n, 3, 3), or None."""
+    M = floats(Ms)
+    return M if M is not None and M.ndim == 3 and M.shape[1:] == (3, 3) and len(M) else None
+
+
+@exercise("2.1")
+def check_24(my_24):
+    """Exercise 2.1 (homework step 1): the 24 rotations that send the axes onto ± axes.
+
+    ``my_24`` is a list of 3×3 matrices (or an array (n, 3, 3)), in any order; float entries
+    within `ROUNDING` of 0 or ±1 count as those. There are exactly 24 such rotations, so 24
+    different valid ones are all of them: the check needs no list.
+
+    Examples
+    --------
+    >>> check_24([[[1, 0, 0], [0, 0, 1], [0, 1, 0]]])
+    matrix 0 has det −1: a reflection, not a rotation
+    """
+    verdict = not_attempted(my_24, "your 24 matrices")
+    if verdict:
+        return verdict
+    M = _matrices(my_24)
+    if M is None:
+        return wrong(f"expected a list of 3×3 matrices (shape (n, 3, 3)); got {got(my_24)}")
+    for n, m in enumerate(M):
+        if not np.isfinite(m).all():
+            return wrong(f"matrix {n} has an entry that is NaN or infinite")
+        near = np.rint(m)
+        if not (np.abs(m - near) <= ROUNDING).all() or not np.isin(near, (-1, 0, 1)).all():
+            if (np.abs(m - near) <= 1e-3).all() and np.isin(near, (-1, 0, 1)).all():
+                return wrong(f"matrix {n} has entries near but not equal to 0 or ±1 (off by up "
+                             f"to {np.abs(m - near).max():.1e}): round them, np.rint(M)")
+            return wrong(f"matrix {n} has entries other than 0 and ±1: its columns are where "
+                         "X, Y, Z go, each a ± axis")
+        M[n] = near
+    for n, m in enumerate(M):
+        if not (np.abs(m).sum(axis=0) == 1).all():
+            return wrong(f"matrix {n} has a column that is not one ±1 and two 0s: each column "
+                         "is where X, Y or Z goes, a ± axis")
+        if not (m @ m.T == np.eye(3)).all():
+            return wrong(f"matrix {n} sends two axes onto the same axis, so M Mᵀ ≠ I")
+        if det_exact(m.astype(int)) < 0:
+            return wrong(f"matrix {n} has det −1: a reflection, not a rotation",
+                         "det M = (X' × Y') · Z' must be +1: the images stay a right-handed triad")
+    keys = [m.astype(int).tobytes() for m in M]
+    for n, key in enumerate(keys):
+        again = [k for k in range(n + 1, len(keys)) if keys[k] == key]
+        if again:
+            return wrong(f"matrix {n} appears again as matrix {again[0]}")
+    if len(keys) < 24:
+        return wrong(f"your {len(keys)} matrices are all rotations that send the axes onto "
+                     "± axes, each once, but some are missing",
+                     "turn a cube about each of its symmetry axes: through faces, through "
+                     "opposite corners, through the midpoints of opposite edges")
+    return correct("all 24 rotations, each once: the identity, 6 quarter-turns, 3 face "
+                   "half-turns, 8 third-turns, 6 edge half-turns")
+
+
+def _given(cube, where="exercise 2.1 (my_24, notebook 02)"):
+    """The student's own matrices as floats (n, 3, 3), or a not-attempted verdict."""
+    if cube is None:
+        return None, Verdict("not attempted", f"not attempted yet: your matrices from {where} "
+                                              "are not there: do that exercise, and run "
+                                              "notebook 02 to the end")
+    M = _matrices(cube)
+    if M is None or not np.isfinite(M).all():
+        return None, wrong(f"your matrices from {where} are not a list of 3×3 matrices "
+                           f"(got {got(cube)}): fix that exercise first")
+    return M, None
+
+
+def _rotations(M):
+    """Which of the matrices M (n, 3, 3) are rotations (orthogonal, det +1, to rounding)."""
+    orthogonal = np.abs(M @ M.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2)) <= 1e-6
+    return orthogonal & (np.linalg.det(M) > 0)
+
+
+def _unjudged(M):
+    return {int(n) for n in np.flatnonzero(~_rotations(M))}
+
+
+def _skipped(M):
+    bad = np.flatnonzero(~_rotations(M))
+    if not bad.size:
+        return ""
+    shown = ", ".join(map(str, bad[:5])) + (", ..." if bad.size > 5 else "")
+    return f" (not judged: your matrix {shown}, no rotation; see exercise 2.1)"
+
+
+@exercise("2.2")
+def check_orthogonal(products, my_24):
+    """Exercise 2.2 (homework step 2): ``M Mᵀ`` for each of your 24, in their order.
+
+    Examples
+    --------
+    >>> M = EXAMPLE_1[None]
+    >>> check_orthogonal(M @ M, M)
+    these are M M, not M Mᵀ: transpose the second factor
+    """
+    verdict = not_attempted(products, "the products M Mᵀ of your matrices")
+    if verdict:
+        return verdict
+    M, verdict = _given(my_24)
+    if verdict:
+        return verdict
+    P = floats(products)
+    if P is not None and P.shape == (3, 3, len(M)) and len(M) != 3:
+        return wrong(f"shape {P.shape}: on a stack, M.T reverses all three axes; transpose "
+                     "each matrix with M.transpose(0, 2, 1)")
+    if P is None or P.shape != M.shape:
+        return wrong(f"expected the {len(M)} products M Mᵀ of your matrices, shape {M.shape}; "
+                     f"got {got(products)}")
+    expected = M @ M.transpose(0, 2, 1)
+    bad = np.flatnonzero(~(np.abs(P - expected) <= ROUNDING).all(axis=(1, 2)))   # NaN too
+    if bad.size:
+        if np.allclose(P, M @ M):
+            return wrong("these are M M, not M Mᵀ: transpose the second factor")
+        n = bad[0]
+        if not np.isfinite(P[n]).all():
+            return wrong(f"product {n} has an entry that is NaN or infinite")
+        return wrong(f"product {n} is not M Mᵀ of your matrix {n}: check how product {n} was "
+                     "computed", "each product is one of your matrices times its own transpose")
+    identity = (np.abs(expected - np.eye(3)) <= ROUNDING).all(axis=(1, 2))
+    if not identity.all():
+        return correct(f"these are M Mᵀ of your matrices; for matrix {np.flatnonzero(~identity)[0]} "
+                       "it is not I, so that one is not orthogonal (see exercise 2.1)")
+    how = ("exactly (integer arithmetic)" if np.asarray(products).dtype.kind in "iu"
+           else "to rounding (floating point; integer matrices make it exact)")
+    return correct(f"M Mᵀ = I for all {len(M)}, {how}: every M is orthogonal")
+
+
+# --- notebook 03 -------------------------------------------------------------------------
+
+def _decimals(q):
+    """The fewest decimal places that write every component of q exactly (up to 6)."""
+    for places in range(7):
+        if np.allclose(q, np.round(q, places), rtol=0, atol=1e-12):
+            return places
+    return None
+
+
+def _near(R, M, tol):
+    return np.abs(R - M).max() <= tol
+
+
+def diagnose(q, M):
+    """The first wrong step that quaternion q shows as the E.2.3 quaternion of rotation M
+    (float arrays (4,) and (3, 3)); None if it is right. Uses only R(q) (E-39) and the E-42
+    terms of M."""
+    if not np.isfinite(q).all():
+        return ("q has NaN or infinity, which is what dividing by zero gives (0/0 is NaN): "
+                "one of your divisions was by a component that is 0 for this M; algorithm "
+                "E.2.3 divides by the pivot, the root of the largest E-42 term")
+    norm = np.linalg.norm(q)
+    if norm == 0:
+        return "q is (0, 0, 0, 0), which is no rotation: a unit quaternion has |q| = 1"
+    unit = q / norm
+    tol = 4 * CLOSE                                 # R(q) of a q rounded to PLACES places
+    if abs(norm - 1) > 0.05 and _near(to_matrix(unit), M, tol):
+        return (f"|q| = {norm:.4g}, not 1, but q/|q| is right: a rotation is a unit quaternion "
+                "(did you forget the / 2 in q_p = √(4q_p²) / 2?)")
+    R = to_matrix(unit)
+    if _near(R, M, tol) and abs(norm - 1) <= 4 * CLOSE:
+        tied = np.abs(q) >= np.abs(q).max() - 2 * CLOSE
+        p = int(np.flatnonzero(tied)[0])
+        if q[p] < 0:
+            return ("right up to sign: E.2.3 takes the pivot's root positive, and the pivot "
+                    f"here is {COMPONENTS[p]} (the largest term; ties: the first)")
+        return None
+    places = _decimals(q)
+    if places is not None and places < PLACES and _near(R, M, 40 * CLOSE):
+        return (f"q is rounded to {places} decimal place{'s' * (places != 1)}, too few for "
+                f"R(q) to give M back: {PLACES} places count (0.707 for √2/2)")
+    if _near(R, M.T, tol):
+        return ("q is the inverse rotation (its matrix is Mᵀ): the E-43 differences are "
+                "m32 − m23, m13 − m31, m21 − m12, in that order")
+    if _near(to_matrix(np.roll(unit, 1)), M, tol):
+        return "q looks scalar-last, (q_i, q_j, q_k, q_s): write q_s first"
+    magnitudes = np.sqrt(np.maximum(_terms(M), 0)) / 2
+    wrong_size = np.flatnonzero(np.abs(np.abs(q) - magnitudes) > 2 * CLOSE)
+    if wrong_size.size:
+        c = COMPONENTS[wrong_size[0]]
+        return (f"|{c}| does not fit this M: |{c}| = √(4{c}²) / 2, with the E-42 term "
+                f"4{c}² from the diagonal of M; recheck that term, and the division that gave {c}")
+    for r in range(4):
+        flipped = unit.copy()
+        flipped[r] = -flipped[r]
+        if _near(to_matrix(flipped), M, tol):
+            c = COMPONENTS[r]
+            return (f"the sign of {c} is wrong: it comes from the E-43 relation that pairs {c} "
+                    "with the pivot; recheck which entries of M it subtracts or adds, and their "
+                    "signs")
+    return ("the magnitudes fit, but the signs of two components are wrong: each comes from "
+            "the E-43 relation that pairs it with the pivot")
+
+
+def _quaternions(q, shape):
+    """q as floats of ``shape`` (a list of sympy Quaternions too), or None."""
+    if isinstance(q, (list, tuple)) and q and all(type(x).__name__ == "Quaternion" for x in q):
+        q = [[x.a, x.b, x.c, x.d] for x in q]
+    Q = floats(q)
+    return Q if Q is not None and Q.shape == shape else None
+
+
+@exercise("3.1")
+def check_quaternion_by_hand(q_hand):
+    """Exercise 3.1: q of `M_HAND` by algorithm E.2.3, worked by hand; decimals rounded to
+    `PLACES` places count.
+
+    Examples
+    --------
+    >>> check_quaternion_by_hand([0, -0.707, -0.707, 0])
+    right up to sign: E.2.3 takes the pivot's root positive, and the pivot here is q_i (the largest term; ties: the first)
+    """
+    verdict = not_attempted(q_hand, "your quaternion (q_s, q_i, q_j, q_k)")
+    if verdict:
+        return verdict
+    Q = _quaternions(q_hand, (4,))
+    if Q is None:
+        return wrong(f"expected q = (q_s, q_i, q_j, q_k), four numbers; got {got(q_hand)}")
+    problem = diagnose(Q, M_HAND.astype(float))
+    if problem:
+        return wrong(problem, "write out the four E-42 terms of M with its entries put in, as "
+                              "Example ① does, then the three E-43 relations of the pivot")
+    return correct("R(q) = M, with the pivot component positive")
+
+
+def _index(x, n):
+    return is_int(x) and 0 <= x < n
+
+
+@exercise("3.2")
+def check_pivots(pivots, cube):
+    """Exercise 3.2: the pivot algorithm E.2.3 takes for each of your matrices, in their order:
+    0, 1, 2, 3 or "q_s", "q_i", "q_j", "q_k".
+
+    Examples
+    --------
+    >>> check_pivots(["q_k"], EXAMPLE_1[None])
+    matrix 0: its pivot is not q_k; 4q_k² ties for the largest term, but the tie rule takes the first of the tied
+    """
+    verdict = not_attempted(pivots, "the pivots of your matrices")
+    if verdict:
+        return verdict
+    M, verdict = _given(cube)
+    if verdict:
+        return verdict
+    if isinstance(pivots, np.ndarray) and pivots.ndim == 2 and pivots.shape[1:] == (1,):
+        pivots = pivots[:, 0]
+    if isinstance(pivots, (str, dict, set)) or np.ndim(pivots) != 1 or len(pivots) != len(M):
+        return wrong(f"expected {len(M)} pivots, one per matrix of cube, in its order; got "
+                     f"{got(pivots)}")
+    given = []
+    for n, p in enumerate(pivots):
+        if isinstance(p, str) and p in COMPONENTS:
+            given.append(COMPONENTS.index(p))
+        elif _index(p, 4):
+            given.append(int(p))
+        else:
+            return wrong(f"pivot {n} is {got(p)}: expected 0, 1, 2, 3 or "
+                         f"{', '.join(map(repr, COMPONENTS))}")
+    judged = _rotations(M)
+    for n in np.flatnonzero(judged):
+        terms = _terms(M[n])
+        if given[n] != _pivot(terms):
+            c = COMPONENTS[given[n]]
+            if terms[given[n]] >= terms.max() - 1e-9:
+                why = f"4{c}² ties for the largest term, but the tie rule takes the first of the tied"
+            else:
+                why = "compare its four E-42 terms: the largest wins, and on a tie the first"
+            return wrong(f"matrix {n}: its pivot is not {c}; {why}",
+                         f"write out the four E-42 terms of matrix {n} with its entries put in")
+    counts = ", ".join(f"{c} for {sum(given[n] == p for n in np.flatnonzero(judged))}"
+                       for p, c in enumerate(COMPONENTS))
+    return correct(f"{counts}: largest term, ties to the first{_skipped(M)}")
+
+
+@exercise("3.3")
+def check_four_way_ties(four_way, cube):
+    """Exercise 3.3: which of your matrices tie four ways, and the signs of their q by the tie
+    rule: a dict ``{n: (sign of q_s, q_i, q_j, q_k)}``, each sign +1 or -1.
+
+    Examples
+    --------
+    >>> check_four_way_ties({0: (1, 1, 1, 1)}, np.eye(3)[None])
+    matrix 0 does not tie four ways: its E-42 terms are not all equal
+    """
+    verdict = not_attempted(four_way, "a dict {n: (sign of q_s, q_i, q_j, q_k)}")
+    if verdict:
+        return verdict
+    M, verdict = _given(cube)
+    if verdict:
+        return verdict
+    if not isinstance(four_way, dict):
+        return wrong("expected a dict {n: (sign of q_s, q_i, q_j, q_k)}, e.g. "
+                     f"{{n: (+1, -1, +1, -1)}}; got {got(four_way)}")
+    judged = np.flatnonzero(_rotations(M))
+    ties = [int(n) for n in judged if np.ptp(_terms(M[n])) <= 1e-9]
+    problem = index_set(list(four_way), ties, lambda n: "does not tie four ways: its E-42 "
+                        "terms are not all equal", "ties four ways", len(M), _unjudged(M))
+    if problem:
+        return wrong(problem, "write out the four E-42 terms of each of your matrices")
+    for n, signs in four_way.items():
+        if int(n) in _unjudged(M):
+            continue
+        s = floats(signs)
+        if s is None or s.shape != (4,) or not np.isin(s, (-1, 1)).all():
+            return wrong(f"matrix {n}: expected four signs, +1 or -1, for (q_s, q_i, q_j, q_k); "
+                         f"got {got(signs)}")
+        if s[0] != 1:
+            return wrong(f"matrix {n}: the tie rule takes q_s as the pivot, and its root "
+                         "positive, so the sign of q_s is +1")
+        if not _near(to_matrix(s / 2), M[int(n)], 1e-9):
+            problem = diagnose(s / 2, M[int(n)])
+            return wrong(f"matrix {n}: with q_s = +1/2, {problem}")
+    return correct(f"these {len(ties)} tie four ways (every term 1); the tie rule takes "
+                   "q_s = +1/2, and q_i, q_j, q_k = ±1/2 with the signs of m32 − m23, "
+                   f"m13 − m31, m21 − m12{_skipped(M)}")
+
+
+def _call(e23, M):
+    """``e23(M)`` as floats (4,), or the reason it is not."""
+    try:
+        q = e23(np.array(M))
+    except Exception as error:                           # the student's function, any error
+        return None, f"raised {type(error).__name__}: {' '.join(str(error).split())[:80]}"
+    Q = _quaternions(q, (4,))
+    return (Q, None) if Q is not None else (None, f"returned {got(q)}, not four numbers")
+
+
+@exercise("3.4")
+def check_all_quaternions(e23, q24, cube):
+    """Exercise 3.4 (homework step 3): your function ``e23(M)``, algorithm E.2.3 for one
+    matrix, and ``q24``, what it gives for each of your matrices: shape (n, 4).
+
+    ``e23`` is first tried on the homework's two examples, whose answers the homework prints;
+    when grading it also runs on matrices you have not seen.
+
+    Examples
+    --------
+    >>> check_all_quaternions(lambda M: np.array([0.5, -0.5, -0.5, -0.5]), None, None)
+    e23 on Example E-4 as printed does not give the homework's q: |q_s| does not fit this M: |q_s| = √(4q_s²) / 2, with the E-42 term 4q_s² from the diagonal of M; recheck that term, and the division that gave q_s
+    """
+    if e23 is None or e23 is Ellipsis:
+        return not_attempted(None, "your function e23(M)")
+    if callable(e23):
+        for name, M, expected in (("Example ①", EXAMPLE_1, EXAMPLE_1_Q),
+                                  ("Example E-4 as printed", EXAMPLE_E4, EXAMPLE_E4_Q)):
+            q, problem = _call(e23, M)
+            if problem:
+                return wrong(f"e23 on {name}: it {problem}")
+            if not np.allclose(q, expected, rtol=0, atol=1e-6):
+                return wrong(f"e23 on {name} does not give the homework's q: "
+                             f"{diagnose(q, M.astype(float)) or 'compare it with the homework'}")
+    verdict = not_attempted(q24, "your quaternions, one row per matrix of cube")
+    if verdict:
+        return verdict
+    M, verdict = _given(cube)
+    if verdict:
+        return verdict
+    Q = _quaternions(q24, (len(M), 4))
+    if Q is None:
+        return wrong(f"expected q = (q_s, q_i, q_j, q_k) for each of your {len(M)} matrices, "
+                     f"shape ({len(M)}, 4); got {got(q24)}")
+    judged = np.flatnonzero(_rotations(M))
+    found = {int(n): diagnose(Q[n], M[n]) for n in judged}
+    bad = [n for n, problem in found.items() if problem]
+    if bad:
+        n = bad[0]
+        return wrong(f"{len(bad)} of your {len(judged)} are wrong; the first, item {n}: "
+                     f"{found[n]}", f"work item {n} by hand, as Example ① does")
+    return correct(f"all {len(judged)}: R(q) = M, each with its pivot component positive; "
+                   f"with the pivot none fails, since the largest E-42 term is at least 1"
+                   f"{_skipped(M)}")
+
+
+@exercise("3.5")
+def check_failing(fails, cube):
+    """Exercise 3.5 (homework step 4): the n (as in cube) for which always dividing by q_s
+    fails.
+
+    Examples
+    --------
+    >>> check_failing([0], np.eye(3)[None])
+    matrix 0 does not fail: 4q_s² = 1 + m11 + m22 + m33 is not 0 there, so q_s is not 0
+    """
+    verdict = not_attempted(fails, "the list of matrix numbers n that fail")
+    if verdict:
+        return verdict
+    M, verdict = _given(cube)
+    if verdict:
+        return verdict
+    judged = np.flatnonzero(_rotations(M))
+    expected = [int(n) for n in judged if abs(_terms(M[n])[0]) <= 1e-9]
+    problem = index_set(fails, expected, lambda n: "does not fail: 4q_s² = 1 + m11 + m22 + "
+                        "m33 is not 0 there, so q_s is not 0", "fails", len(M), _unjudged(M))
+    if problem:
+        return wrong(problem, "4q_s² = 1 + m11 + m22 + m33: where is it 0?")
+    return correct(f"dividing by q_s fails on exactly these {len(expected)}: there "
+                   f"4q_s² = 1 + m11 + m22 + m33 = 0, so q_s = cos(θ/2) = 0, θ = 180°"
+                   f"{_skipped(M)}")
