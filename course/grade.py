@@ -1,179 +1,169 @@
-"""Grade the notebooks students handed back: run each one, then judge every exercise.
+"""Grade the notebooks students handed in: each student's run in a sandbox, every verdict here.
 
-    python -m course.grade SUBMISSIONS [--out gradebook.csv] [--feedback DIR] [--timeout SECONDS]
+    python -m course.grade SUBMISSIONS [--out gradebook.csv] [--feedback DIR] [--release NAME]
+                           [--jobs N] [--timeout SECONDS] [--resume] [--no-sandbox] [limits]
 
-SUBMISSIONS/<student>/ holds one student's copies of the student-edition notebooks (same file
-names, anywhere below that folder; some may be missing). Each notebook runs in a fresh kernel,
-in a temporary copy of the student's folder, for at most SECONDS (default 120). Then, in the
-same kernel, every exercise of that notebook (`course.exercises`) is judged by its self-check,
-called on the student's answer variables from a freshly loaded copy of the course package, so that
-printed output, or a check redefined in the notebook, counts for nothing.
+SUBMISSIONS/<student>/ holds one student's notebooks of the release (same file names, anywhere
+below that folder; some may be missing). For each student, in a sandbox of their own
+(`course.sandbox`: no network, its own processes, a private size-capped scratch holding only
+their notebooks, a read-only view of the release's library and Python, and limits on memory,
+CPU time, processes, file size and output), the notebooks run in order, each in a fresh
+kernel; then only the answer variables leave the sandbox, as data (`course.values`), and the
+student's functions with hidden cases are called there on cases they never saw. Here, outside
+the student's code, the data is read strictly and every exercise is judged by its public
+check and its hidden cases (`course.exercises.judge`): printed output, patched functions,
+hooks or a module of the student's own change only the student's own answer values.
 
-Each exercise is "correct", "wrong", "not attempted", "error" (the notebook raised, hung, or
-is not a valid notebook) or "missing" (no such notebook handed in). The gradebook has one row
-per student: student, one column per exercise id, then correct (how many) and of (how many
-exercises). With --feedback, DIR/<student>.md gives each verdict with its message.
-
-Grading runs the students' code: do it in a container or a throwaway account.
-Exit status: 0 when every submission was graded, 2 on a usage error.
+Each exercise is "correct", "wrong", "not attempted", "error" (the notebook raised, hung, was
+refused, or its answer could not be read) or "missing" (no such notebook handed in). The
+gradebook has one row per student (a name safe for a spreadsheet), one column per exercise,
+then correct, of and sandbox; DIR/<student>.txt gives each verdict with its message, in plain
+text. Both are written atomically. --resume keeps the rows of students already in the
+gradebook. Exit status: 0 when every submission was graded, 2 on a usage error (or when no
+sandbox can start here and --no-sandbox was not given).
 """
 
 import argparse
-import asyncio
 import csv
 import io
-import json
-import secrets
-import shutil
-import subprocess
+import os
 import sys
 import tempfile
-import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from nbclient import NotebookClient
-from nbclient.exceptions import CellExecutionError, CellTimeoutError
-from nbformat.v4 import new_code_cell
+import numpy as np
 
-from .exercises import EXERCISES, exercises_of
-from .notebooks import (
-    NOTEBOOKS, Parser, UsageError, packages, read_notebook, run, write_atomic, write_notebook,
-)
+from . import edition, intake, sandbox, values
+from .exercises import EXERCISES, STATUSES, exercise, judge
+from .notebooks import NOTEBOOKS, Parser, UsageError, packages, run, write_atomic
 
-STATUSES = ("correct", "wrong", "not attempted", "error", "missing")
-
-JUDGE = """\
-import importlib as _importlib, importlib.util as _util, json as _json, sys as _sys
-_spec = _util.spec_from_file_location({name!r}, {init!r}, submodule_search_locations=[{package!r}])
-_sys.modules[{name!r}] = _util.module_from_spec(_spec)
-_spec.loader.exec_module(_sys.modules[{name!r}])
-_exercises = _importlib.import_module({name!r} + ".exercises")
-print({marker!r} + _json.dumps(_exercises.judge(globals(), {notebook!r})))
-"""
-"""The cell run after a student's notebook: a fresh copy of the course package judges the answers."""
+MESSAGE = 600
+"""Characters of a verdict's message kept in the feedback (the rest is cut, marked …)."""
 
 
-def _one_line(text):
-    return " ".join(str(text).split())
+class Replay:
+    """The student's function as it ran in the sandbox: called on one of its hidden inputs,
+    it gives what the student's function gave there (or raises what it raised). The public
+    check of the exercise can then try it on the homework's examples, which are among them."""
+
+    def __init__(self, name, inputs, outcomes):
+        self.__name__ = name
+        self._runs = list(zip(inputs, outcomes))
+
+    def __call__(self, M):
+        M = np.asarray(M)
+        for given, outcome in self._runs:
+            if np.shape(given) == M.shape and np.array_equal(given, M):
+                if "value" in outcome:
+                    return outcome["value"]
+                raise RuntimeError(outcome.get("raised", "did not finish in time"))
+        raise RuntimeError("this input was not among those run in the sandbox")
 
 
-def _judge_cell(notebook, marker):
-    package = packages()[1]
-    return new_code_cell(JUDGE.format(name=f"_course_grader_{marker}", init=str(package / "__init__.py"),
-                                      package=str(package), marker=marker, notebook=notebook))
+def _one_line(text, limit=MESSAGE):
+    text = "".join(ch if ch.isprintable() else " " for ch in " ".join(str(text).split()))
+    return text if len(text) <= limit else text[:limit - 1] + "…"
 
 
-def _failed_cell(nb):
-    """The number (from 1, as the student sees it) of the first code cell showing an error."""
-    code = [c for c in nb.cells if c.cell_type == "code"]
-    for n, cell in enumerate(code, 1):
-        if any(o.output_type == "error" for o in cell.get("outputs", [])):
-            return n
-    return None
+def _decoded(data):
+    """An exported value decoded, or ValueError with why it cannot be read."""
+    value = values.decode(data)
+    if isinstance(value, values.Unsupported):
+        raise ValueError(f"a value the grader cannot read ({value.description})")
+    return value
 
 
-async def run_notebook(path, folder, timeout, executed=None):
-    """Run the notebook ``path`` (inside a student's ``folder``) in a fresh kernel, in a
-    temporary copy of the folder, and judge its exercises: ``{id: (status, message)}``.
-
-    With ``executed`` (a path), the notebook is written there as it ran, outputs included."""
-    name = path.name
-    ids = [e.id for e in exercises_of(name)]
-    try:
-        nb = read_notebook(path)
-    except UsageError as error:
-        return {i: ("error", _one_line(str(error).replace(str(path), name))) for i in ids}
-    marker = secrets.token_hex(8)
-    nb.cells.append(_judge_cell(name, marker))
-    with tempfile.TemporaryDirectory(prefix="grade-") as tmp:
-        copy = Path(tmp) / "submission"
-        shutil.copytree(folder, copy, symlinks=True)
-        workdir = copy / path.parent.relative_to(folder)
-        deadline = time.monotonic() + timeout
-        client = NotebookClient(nb, kernel_name="python3", allow_errors=False,
-                                timeout_func=lambda cell: max(1, round(deadline - time.monotonic())),
-                                record_timing=False, resources={"metadata": {"path": str(workdir)}})
-        try:
-            await client.async_execute(stderr=subprocess.DEVNULL)    # the kernel's own log
-        except CellTimeoutError:
-            why = f"the notebook did not finish within {timeout:g} s (an endless loop?)"
-        except CellExecutionError as error:
-            where = _failed_cell(nb)
-            cell = f"code cell {where}" if where else "a cell"
-            why = (f"{cell} raised {error.ename}: {_one_line(error.evalue)}; the notebook must run "
-                   "top to bottom without an error")
-        except Exception as error:                        # the kernel died, would not start, ...
-            why = f"the notebook could not be run: {type(error).__name__}: {_one_line(error)}"
+def grade_student(student, release, library, limits, use_sandbox):
+    """``{exercise id: (status, message)}`` for one `course.intake.Student`."""
+    names = [n for n in release.notebooks if n in student.notebooks]
+    mine = [e for e in EXERCISES if e.notebook in release.notebooks]
+    exports = {n: [a for e in mine if e.notebook == n for a in e.answers] for n in names}
+    calls = {}
+    for e in mine:
+        if e.hidden is not None and e.notebook in names:
+            calls.setdefault(e.notebook, []).append((e.hidden.function, e.hidden.inputs()))
+    results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
+                                    library, limits, sandbox=use_sandbox) if names else {}
+    found, unreadable, hidden = {}, {}, {}
+    for name, result in results.items():
+        if not result.ran:
+            continue
+        found[name] = {}
+        for variable, data in result.values.items():
+            try:
+                found[name][variable] = _decoded(data)
+            except ValueError as error:
+                unreadable[variable] = _one_line(error)
+        for e in mine:
+            if e.hidden is None or e.notebook != name or e.hidden.function not in result.calls:
+                continue
+            outcomes = []
+            for outcome in result.calls[e.hidden.function]:
+                if isinstance(outcome, dict) and "value" in outcome:
+                    try:
+                        outcome = {"value": _decoded(outcome["value"])}
+                    except ValueError as error:
+                        outcome = {"raised": f"a result the grader cannot read: {error}"}
+                outcomes.append(outcome if isinstance(outcome, dict) else {"raised": "?"})
+            hidden[e.id] = outcomes
+            if isinstance(found[name].get(e.hidden.function), values.Function):
+                found[name][e.hidden.function] = Replay(e.hidden.function, e.hidden.inputs(),
+                                                        outcomes)
+    verdicts = judge(found, hidden)
+    for e in mine:
+        result = results.get(e.notebook)
+        if e.notebook not in student.notebooks:
+            refused = [p for p in student.problems if e.notebook in p]
+            verdicts[e.id] = (("error", refused[0]) if refused else
+                              ("missing", f"{e.notebook} was not handed in"))
+        elif result is not None and not result.ran:
+            verdicts[e.id] = ("error", f"{e.notebook}: {result.why}")
         else:
-            why = None
-    judged = nb.cells.pop()
-    if executed is not None:
-        executed.parent.mkdir(parents=True, exist_ok=True)
-        write_notebook(executed, nb)
-    if why is None:
-        lines = [line for output in judged.outputs if output.get("name") == "stdout"
-                 for line in output.text.splitlines() if line.startswith(marker)]
-        if lines:
-            verdicts = json.loads(lines[-1][len(marker):])
-            return {i: tuple(verdicts[i]) for i in ids}
-        why = "the notebook ran, but its answers could not be judged (was print redefined?)"
-    return {i: ("error", why) for i in ids}
+            bad = [a for a in e.answers if a in unreadable]
+            if bad:
+                verdicts[e.id] = ("error", f"{bad[0]} could not be read: {unreadable[bad[0]]}")
+    return {e.id: (status if status in STATUSES else "error", _one_line(message))
+            for e in mine for status, message in [verdicts[e.id]]}
 
 
-def find_notebook(folder, name):
-    """The student's copy of notebook ``name``: the shallowest file of that name, or None."""
-    found = sorted((p for p in folder.rglob(name) if ".ipynb_checkpoints" not in p.parts),
-                   key=lambda p: (len(p.parts), str(p)))
-    return found[0] if found else None
-
-
-async def grade_all(submissions, timeout=120, jobs=1, executed=None):
-    """``{student: {exercise id: (status, message)}}`` for every student folder; with
-    ``executed`` (a folder), each notebook as it ran goes to ``executed/<student>/``."""
-    notebooks = list(dict.fromkeys(e.notebook for e in EXERCISES))
-    students = sorted(p for p in Path(submissions).iterdir()
-                      if p.is_dir() and not p.name.startswith("."))
-    slots = asyncio.Semaphore(jobs)
-
-    async def one(folder, name):
-        path = find_notebook(folder, name)
-        if path is None:
-            return {e.id: ("missing", f"{name} was not handed in") for e in exercises_of(name)}
-        async with slots:
-            return await run_notebook(path, folder, timeout, executed and
-                                      Path(executed) / folder.name / name)
-
-    results = await asyncio.gather(*(one(folder, name) for folder in students
-                                     for name in notebooks))
-    grades = {}
-    for n, folder in enumerate(students):
-        verdicts = {}
-        for result in results[n * len(notebooks):(n + 1) * len(notebooks)]:
-            verdicts.update(result)
-        grades[folder.name] = {e.id: verdicts[e.id] for e in EXERCISES}
-    return grades
-
-
-def gradebook(grades):
-    """The gradebook as CSV text: student, one column per exercise, correct, of."""
-    ids = [e.id for e in EXERCISES]
+def gradebook(grades, ids, sandboxed):
+    """The gradebook as CSV text: student, one column per exercise, correct, of, sandbox."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["student", *ids, "correct", "of"])
+    writer.writerow(["student", *ids, "correct", "of", "sandbox"])
     for student, verdicts in grades.items():
         statuses = [verdicts[i][0] for i in ids]
-        writer.writerow([student, *statuses, statuses.count("correct"), len(ids)])
+        writer.writerow([student, *statuses, statuses.count("correct"), len(ids),
+                         "yes" if sandboxed.get(student, True) else "NO"])
     return out.getvalue()
 
 
-def feedback(student, verdicts):
-    """One student's feedback, in Markdown: every exercise's verdict and message."""
+def feedback(student, verdicts, use_sandbox):
+    """One student's feedback, in plain text: every exercise's verdict and message."""
     correct = sum(status == "correct" for status, _ in verdicts.values())
-    lines = [f"# HW1 feedback: {student}", "", f"{correct} of {len(verdicts)} exercises correct.", ""]
-    for e in EXERCISES:
-        status, message = verdicts[e.id]
-        lines += [f"## Exercise {e.id} ({e.notebook}): {status}", "", message, ""]
+    lines = [f"HW1 feedback: {student}", "", f"{correct} of {len(verdicts)} exercises correct.", ""]
+    if not use_sandbox:
+        lines += ["GRADED WITHOUT A SANDBOX (--no-sandbox).", ""]
+    for id, (status, message) in verdicts.items():
+        e = exercise(id)
+        lines += [f"Exercise {id} ({e.notebook}): {status}", f"  {message}", ""]
     return "\n".join(lines)
+
+
+def _previous(out, ids):
+    """The rows of an earlier gradebook at ``out``, ``{student: {id: (status, "")}}`` (--resume)."""
+    try:
+        with open(out, encoding="utf-8", newline="") as f:
+            rows = list(csv.DictReader(f))
+    except FileNotFoundError:
+        return {}, {}
+    grades, sandboxed = {}, {}
+    for row in rows:
+        if set(ids) <= set(row) and all(row[i] in STATUSES for i in ids):
+            grades[row["student"]] = {i: (row[i], "(graded before; --resume)") for i in ids}
+            sandboxed[row["student"]] = row.get("sandbox") != "NO"
+    return grades, sandboxed
 
 
 def _refuse_instructor_files(path, what):
@@ -184,56 +174,103 @@ def _refuse_instructor_files(path, what):
                              "instructor's files")
 
 
-def _positive(text):
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0; got {text!r}")
-    return value
+def _positive(kind):
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = 0
+        if not 0 < value < float("inf"):
+            raise argparse.ArgumentTypeError(f"expected a number > 0; got {text!r}")
+        return value
+    return parse
 
 
 def main(argv=None):
     parser = Parser(description=__doc__,
-                                     epilog="Grading runs students' code: use a container or a "
-                                            "throwaway account.")
+                    epilog="Each student's code runs in a sandbox of its own; --no-sandbox "
+                           "runs it with your permissions.")
+    defaults = sandbox.Limits()
     parser.add_argument("submissions", type=Path, help="a folder with one folder per student")
     parser.add_argument("--out", type=Path, default=Path("gradebook.csv"),
                         help="the gradebook to write (default: %(default)s)")
     parser.add_argument("--feedback", type=Path, metavar="DIR",
-                        help="also write DIR/<student>.md, each verdict with its message")
-    parser.add_argument("--timeout", type=_positive, default=120.0, metavar="SECONDS",
-                        help="the most one notebook may run (default: %(default)g)")
-    parser.add_argument("--executed", type=Path, metavar="DIR",
-                        help="also keep each notebook as it ran, in DIR/<student>/, to read")
-    parser.add_argument("--jobs", type=int, default=1, choices=range(1, 65), metavar="N",
-                        help="notebooks to run at once (default: %(default)s)")
+                        help="also write DIR/<student>.txt, each verdict with its message")
+    parser.add_argument("--release", default="homework", choices=list(edition.RELEASES),
+                        help="the release the students worked in (default: %(default)s)")
+    parser.add_argument("--jobs", type=_positive(int), default=os.cpu_count() or 1, metavar="N",
+                        help="students graded at once (default: the number of cores, %(default)s)")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the students already in the gradebook; grade the others")
+    parser.add_argument("--no-sandbox", action="store_true",
+                        help="run the students' code without a sandbox, with your permissions")
+    group = parser.add_argument_group("limits, per student and notebook")
+    group.add_argument("--timeout", type=_positive(float), default=defaults.timeout,
+                       metavar="SECONDS", help="wall clock per notebook (default: %(default)g)")
+    group.add_argument("--memory", type=_positive(int), default=defaults.memory >> 20,
+                       metavar="MiB", help="memory per process (default: %(default)s)")
+    group.add_argument("--cpu", type=_positive(int), default=defaults.cpu, metavar="SECONDS",
+                       help="CPU time per process (default: %(default)s)")
+    group.add_argument("--processes", type=_positive(int), default=defaults.processes,
+                       metavar="N", help="processes at once (default: %(default)s)")
+    group.add_argument("--file-size", type=_positive(int), default=defaults.file_size >> 20,
+                       metavar="MiB", help="largest file written (default: %(default)s)")
+    group.add_argument("--output", type=_positive(int), default=defaults.output >> 20,
+                       metavar="MiB", help="output kept per notebook (default: %(default)s)")
+    group.add_argument("--scratch", type=_positive(int), default=defaults.scratch >> 20,
+                       metavar="MiB", help="size of the scratch folder (default: %(default)s)")
     args = parser.parse_args(argv)
     if not args.submissions.is_dir():
         raise UsageError(f"{args.submissions}: expected a folder of student folders")
-    if not any(p.is_dir() and not p.name.startswith(".") for p in args.submissions.iterdir()):
-        raise UsageError(f"{args.submissions}: no student folders in it")
     _refuse_instructor_files(args.out, "the gradebook")
     if args.out.is_dir():
         raise UsageError(f"--out {args.out} is a folder; expected a file name such as gradebook.csv")
-    for option, folder in (("--feedback", args.feedback), ("--executed", args.executed)):
-        if folder is not None:
-            _refuse_instructor_files(folder, f"{option} files to")
-            if folder.exists() and not folder.is_dir():
-                raise UsageError(f"{option} {folder} exists and is not a folder")
-
-    grades = asyncio.run(grade_all(args.submissions, args.timeout, args.jobs, args.executed))
+    if args.feedback is not None:
+        _refuse_instructor_files(args.feedback, "--feedback files to")
+        if args.feedback.exists() and not args.feedback.is_dir():
+            raise UsageError(f"--feedback {args.feedback} exists and is not a folder")
+    use_sandbox = not args.no_sandbox
+    if use_sandbox:
+        try:
+            sandbox.check_sandbox()
+        except sandbox.SandboxUnavailable as error:
+            raise UsageError(str(error)) from None
+    else:
+        print("WARNING: grading WITHOUT A SANDBOX: the students' code runs with your "
+              "permissions", file=sys.stderr)
+    limits = sandbox.Limits(timeout=args.timeout, memory=args.memory << 20, cpu=args.cpu,
+                            processes=args.processes, file_size=args.file_size << 20,
+                            output=args.output << 20, scratch=args.scratch << 20)
+    release = edition.RELEASES[args.release]
+    ids = [e.id for e in EXERCISES if e.notebook in release.notebooks]
+    students, problems = intake.collect(args.submissions, list(release.notebooks))
+    if not students:
+        raise UsageError(f"{args.submissions}: no student folders in it")
+    for problem in problems:
+        print(f"not graded: {problem}", file=sys.stderr)
+    grades, sandboxed = _previous(args.out, ids) if args.resume else ({}, {})
+    todo = [s for s in students if s.safe not in grades]
+    with tempfile.TemporaryDirectory(prefix="grade-") as tmp:
+        library = Path(tmp) / "release"
+        edition.build(library, release.name)
+        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+            results = pool.map(lambda s: grade_student(s, release, library, limits, use_sandbox),
+                               todo)
+            for student, verdicts in zip(todo, results):
+                grades[student.safe] = verdicts
+                sandboxed[student.safe] = use_sandbox
+                correct = sum(status == "correct" for status, _ in verdicts.values())
+                print(f"{student.safe}: {correct} of {len(verdicts)} correct", flush=True)
+    grades = dict(sorted(grades.items()))
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(args.out, gradebook(grades))
+    write_atomic(args.out, gradebook(grades, ids, sandboxed))
     if args.feedback is not None:
         args.feedback.mkdir(parents=True, exist_ok=True)
-        for student, verdicts in grades.items():
-            write_atomic(args.feedback / f"{student}.md", feedback(student, verdicts))
-    for student, verdicts in grades.items():
-        correct = sum(status == "correct" for status, _ in verdicts.values())
-        print(f"{student}: {correct} of {len(verdicts)} correct")
-    print(f"gradebook: {args.out}", file=sys.stderr)
+        for student in todo:
+            write_atomic(args.feedback / f"{student.safe}.txt",
+                         feedback(student.safe, grades[student.safe], use_sandbox))
+    print(f"gradebook: {args.out}" + ("" if use_sandbox else " (graded WITHOUT A SANDBOX)"),
+          file=sys.stderr)
 
 
 if __name__ == "__main__":

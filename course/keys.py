@@ -192,7 +192,8 @@ def _e23_cases():
         for how, angle in (("short of", np.pi - 1e-9), ("past", np.pi + 1e-9)):
             M = ql.to_matrix(ql.from_axis_angle(axis, angle))
             cases.append((f"a rotation 1e-9 {how} a half-turn about {name}", M))
-    from .checks.homework import EXAMPLE_E4
+    from .checks.homework import EXAMPLE_1, EXAMPLE_E4
+    cases.append(("Example ① of the homework", EXAMPLE_1))
     cases.append(("Example E-4 as printed (8 digits, not exactly orthogonal)", EXAMPLE_E4))
     cube = ql.cube_rotations()
     cases += [("one of the 24, given in another order", M) for M in cube[rng.permutation(24)]]
@@ -204,8 +205,9 @@ def _e23_cases():
 
 HIDDEN_E23 = Hidden("e23", _e23_cases)
 """Exercise 3.4's hidden cases: random rotations, rotations 1e-9 short of and past a half-turn
-about face, edge, diagonal and random axes, Example E-4 as printed, the 24 in another order,
-and a stack."""
+about face, edge, diagonal and random axes, the homework's Example ① and Example E-4 as
+printed (so that the public check can try them on what the student's function gave), the 24
+in another order, and a stack."""
 
 
 def key_failing():
