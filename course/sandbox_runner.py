@@ -1,0 +1,408 @@
+"""Run one student's notebooks and report on them: the program that runs inside the sandbox.
+
+:mod:`course.sandbox` starts this file as ``python -I sandbox_runner.py JOB`` (inside the
+sandbox or, without one, as a plain subprocess). It is not imported by anything else.
+
+Contract
+--------
+*JOB* is a JSON file::
+
+    {"notebooks": [[name, notebook text], ...],       # run in this order
+     "exports": {name: [variable, ...]},
+     "calls": {name: [[function, [encoded input, ...]], ...]},
+     "timeout": seconds per notebook, "startup_timeout": seconds to start a kernel,
+     "output": bytes of cell output kept per notebook, "keep_executed": bool,
+     "drop_to": [uid, gid] or null, "own_pid_namespace": bool,
+     "values": path of values.py, "library": folder for PYTHONPATH,
+     "scratch": folder to work in (holds work/, home/, tmp/), "nonce": hex string}
+
+For each notebook, in order, in one fresh kernel each, with ``scratch/work`` as the working
+directory for all of them, the runner writes one line of JSON to its standard output::
+
+    {"notebook": name, "ran": bool, "why": str or null,
+     "values": {variable: encoded value or null}, "calls": {function: [result, ...]},
+     "executed": notebook JSON text or null}
+
+where a call's result is ``{"value": encoded}``, ``{"raised": "TypeError: ..."}`` or
+``{"timeout": true}``. Nothing else is written there: the kernels' own standard output goes
+to /dev/null, their standard error to the runner's. Values are encoded by the harness cells
+that the runner sends to the kernel after the notebook's own cells (with values.py, see its
+docstring); they are never part of the executed notebook.
+
+The deadline of a notebook (``timeout`` seconds from when its kernel is ready) covers its
+cells, the export and the calls; a call that is still running at the deadline is
+``{"timeout": true}`` and so is every call after it. After a cell raised, the kernel is still
+asked for the exports and calls (the notebook is reported as not having run). After each
+notebook, every process it left is killed: with ``own_pid_namespace`` every process of the
+namespace but this one and its parent, otherwise those that ended up as children of this
+runner (it is a child subreaper).
+
+Everything this runner reports comes from a process that the student's code could reach (it
+runs as the same user); the caller must treat it as untrusted data.
+"""
+
+import json
+import os
+import sys
+import time
+
+RESULT_FD = None  # where the result lines go (the original standard output)
+
+
+def main(job_path):
+    with open(job_path, encoding="utf-8") as file:
+        job = json.load(file)
+    global _NONCE
+    _NONCE = job["nonce"]
+    drop_privileges(job.get("drop_to"))
+    global RESULT_FD
+    RESULT_FD = os.dup(1)  # not inherited by the kernels (os.dup makes it close-on-exec)
+    devnull = os.open(os.devnull, os.O_RDWR)
+    os.dup2(devnull, 0)
+    os.dup2(devnull, 1)
+    become_subreaper()
+    work = prepare_folders(job)
+
+    # nbformat checks notebooks with jsonschema, which imports this optional URI-syntax
+    # module when it is installed; no notebook check uses it, and building its grammar takes
+    # seconds, so the runner does without it.
+    sys.modules.setdefault("rfc3987_syntax", None)
+    import nbformat  # imported only once the privileges are dropped
+    global _nbformat
+    _nbformat = nbformat
+
+    for name, text in job["notebooks"]:
+        try:
+            record = run_one(job, name, text, work)
+        except Exception as error:  # the runner's own failure: still one line per notebook
+            record = {"notebook": name, "ran": False,
+                      "why": f"the runner failed: {one_line(error)}",
+                      "values": {}, "calls": {}, "executed": None}
+        write_line(record)
+        kill_leftovers(job.get("own_pid_namespace", False))
+
+
+def drop_privileges(drop_to):
+    """As root inside the sandbox: become the sandbox's own user before anything else."""
+    if not drop_to or os.getuid() != 0:
+        return
+    uid, gid = drop_to
+    os.setgroups([])
+    os.setgid(gid)
+    os.setuid(uid)
+    if os.getuid() != uid or os.geteuid() != uid or os.getgid() != gid:
+        raise SystemExit("could not drop privileges")
+    with open("/proc/self/status", encoding="ascii") as file:
+        caps = [line.split()[1] for line in file if line.startswith(("CapPrm", "CapEff"))]
+    if any(int(value, 16) for value in caps):
+        raise SystemExit("capabilities survived the change of user")
+
+
+def become_subreaper():
+    """Orphans of the notebooks' processes become this runner's children (Linux only)."""
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
+    except (OSError, AttributeError):
+        pass
+
+
+def prepare_folders(job):
+    scratch = job["scratch"]
+    folders = {part: os.path.join(scratch, part) for part in ("work", "home", "tmp")}
+    for path in folders.values():
+        os.makedirs(path, mode=0o700, exist_ok=True)
+    os.chdir(folders["work"])
+    keep = {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    os.environ.clear()
+    os.environ.update(keep)
+    os.environ.update({
+        "HOME": folders["home"], "TMPDIR": folders["tmp"], "USER": "student",
+        "LOGNAME": "student", "LANG": "C.UTF-8", "PYTHONPATH": job["library"],
+        "PYTHONDONTWRITEBYTECODE": "1", "MPLBACKEND": "Agg",
+        "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+    })
+    return folders["work"]
+
+
+def write_line(record):
+    data = (json.dumps(record, ensure_ascii=True, allow_nan=False) + "\n").encode("ascii")
+    view = memoryview(data)
+    while view:
+        written = os.write(RESULT_FD, view)
+        view = view[written:]
+
+
+def one_line(error, limit=300):
+    text = " ".join(str(error).split())
+    text = f"{type(error).__name__}: {text}" if text else type(error).__name__
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def run_one(job, name, text, work):
+    record = {"notebook": name, "ran": False, "why": None, "values": {}, "calls": {},
+              "executed": None}
+    try:
+        nb = _nbformat.reads(text, as_version=4)
+        _nbformat.validate(nb)
+    except Exception as error:
+        record["why"] = f"not a valid notebook ({one_line(error, 200)})"
+        return record
+
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+    class CappedClient(NotebookClient):
+        """A client that stops the kernel once its cells printed more than the cap."""
+
+        printed = 0
+        overflow = False
+
+        def process_message(self, msg, cell, cell_index):
+            if self.overflow:
+                return None
+            content = msg.get("content", {})
+            size = 0
+            if msg.get("msg_type") == "stream":
+                size = len(content.get("text", ""))
+            elif msg.get("msg_type") in ("display_data", "execute_result", "error",
+                                         "update_display_data"):
+                size = len(json.dumps(content, default=str))
+            self.printed += size
+            if self.printed > job["output"]:
+                self.overflow = True
+                kill_kernel(self)
+                return None
+            return super().process_message(msg, cell, cell_index)
+
+    timeout = float(job["timeout"])
+    client = CappedClient(
+        nb, timeout=timeout, startup_timeout=int(job["startup_timeout"]),
+        kernel_name="python3", allow_errors=False, record_timing=False,
+        shutdown_kernel="immediate", iopub_timeout=1, raise_on_iopub_timeout=False,
+        interrupt_on_timeout=False, resources={"metadata": {"path": work}},
+        extra_arguments=["--HistoryManager.enabled=False"],
+    )
+    deadline = time.monotonic() + timeout + float(job["startup_timeout"])
+    # every cell may take what is left of the notebook's time (never 0: that means no limit)
+    client.timeout_func = lambda cell: max(0.001, deadline - time.monotonic())
+    limit = f"the notebook did not finish within {timeout:g} s"
+    printed = f"the notebook printed more than {size_text(job['output'])}"
+    died = "the kernel died (memory limit?)"
+    with client.setup_kernel():
+        deadline = time.monotonic() + timeout  # from when the kernel is ready
+        stopped = None  # why the kernel can take no more requests: "timeout" or a reason
+        code_number = 0
+        for index, cell in enumerate(nb.cells):
+            if cell.cell_type != "code":
+                continue
+            code_number += 1
+            if time.monotonic() >= deadline:
+                stopped = "timeout"
+                break
+            try:
+                client.execute_cell(cell, index)
+            except CellExecutionError as error:
+                record["why"] = (f"code cell {code_number} raised "
+                                 f"{error.ename}: {' '.join(str(error.evalue).split())}")[:300]
+                break
+            except CellTimeoutError:
+                stopped = "timeout"
+                break
+            except DeadKernelError:
+                stopped = printed if client.overflow else died
+                break
+        if stopped is None:
+            outcome = harness(client, nb, export_code(job, name), deadline)
+            if isinstance(outcome, dict) and isinstance(outcome.get("values"), dict):
+                record["values"] = outcome["values"]
+            else:
+                stopped = stopping(outcome, printed, died)
+                if record["why"] is None:
+                    record["why"] = (limit if stopped == "timeout" else stopped
+                                     or "the exported values could not be read")
+        elif record["why"] is None:
+            record["why"] = limit if stopped == "timeout" else stopped
+        for function, inputs in job["calls"].get(name, []):
+            results = record["calls"].setdefault(function, [])
+            for encoded_input in inputs:
+                if stopped is None and time.monotonic() >= deadline:
+                    stopped = "timeout"
+                if stopped is None:
+                    outcome = harness(client, nb, call_code(job, function, encoded_input),
+                                      deadline)
+                    if isinstance(outcome, dict) and len(outcome) == 1 and (
+                            "value" in outcome or "raised" in outcome):
+                        results.append(outcome)
+                        continue
+                    stopped = stopping(outcome, printed, died)
+                    if stopped is None:
+                        results.append({"raised": "the result could not be read"})
+                        continue
+                results.append({"timeout": True} if stopped == "timeout"
+                               else {"raised": stopped})
+        if record["why"] is None and client.overflow:
+            record["why"] = printed
+        record["ran"] = record["why"] is None
+    if job["keep_executed"]:
+        record["executed"] = executed_text(nb, job["output"])
+    return record
+
+
+def stopping(outcome, printed, died):
+    """What a failed harness cell means for the kernel: None if it can go on."""
+    return {"timeout": "timeout", "overflow": printed, "died": died}.get(outcome)
+
+
+def harness(client, nb, code, deadline):
+    """Run one harness cell; its result line, or "timeout" / "overflow" / "died" / "nothing"."""
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+    remaining = deadline - time.monotonic()
+    if remaining <= 0:
+        return "timeout"
+    cell = _nbformat.v4.new_code_cell(code)
+    nb.cells.append(cell)
+    try:
+        client.execute_cell(cell, len(nb.cells) - 1, store_history=False)
+    except CellTimeoutError:
+        return "timeout"
+    except DeadKernelError:
+        return "overflow" if client.overflow else "died"
+    except CellExecutionError:
+        return "nothing"
+    finally:
+        nb.cells.remove(cell)
+    nonce = _NONCE
+    for output in cell.outputs:
+        if output.get("output_type") == "stream" and output.get("name") == "stdout":
+            for line in output.get("text", "").splitlines():
+                if line.startswith(nonce):
+                    try:
+                        return json.loads(line[len(nonce):])
+                    except ValueError:
+                        return "nothing"
+    return "nothing"
+
+
+_NONCE = None  # starts the harness cells' result lines (set from the job)
+
+
+LOADER = """\
+def {fn}():
+    import importlib.util, json, sys
+    values = sys.modules.get("_course_values_harness")
+    if values is None:
+        spec = importlib.util.spec_from_file_location("_course_values_harness", {path!r})
+        values = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = values
+        spec.loader.exec_module(values)
+    namespace = get_ipython().user_ns
+{body}
+    sys.stdout.write({nonce!r} + json.dumps(result, allow_nan=False) + "\\n")
+    sys.stdout.flush()
+try:
+    {fn}()
+finally:
+    del {fn}
+"""
+
+
+def export_code(job, name):
+    names = job["exports"].get(name, [])
+    body = (f"    names = json.loads({json.dumps(names)!r})\n"
+            "    result = {'values': {n: values.encode(namespace[n]) if n in namespace "
+            "else None for n in names}}")
+    return LOADER.format(fn="_course_export_harness", path=job["values"], body=body,
+                         nonce=_NONCE)
+
+
+def call_code(job, function, encoded_input):
+    body = (f"    function = namespace.get({function!r})\n"
+            f"    argument = values.decode(json.loads({json.dumps(encoded_input)!r}))\n"
+            "    if function is None:\n"
+            f"        result = {{'raised': {('NameError: name ' + repr(function) + ' is not defined')!r}}}\n"
+            "    else:\n"
+            "        try:\n"
+            "            result = {'value': values.encode(function(argument))}\n"
+            "        except Exception as error:\n"
+            "            text = ' '.join(str(error).split())\n"
+            "            text = type(error).__name__ + (': ' + text if text else '')\n"
+            "            result = {'raised': text[:300]}")
+    return LOADER.format(fn="_course_call_harness", path=job["values"], body=body,
+                         nonce=_NONCE)
+
+
+def executed_text(nb, cap):
+    text = _nbformat.writes(nb)
+    if len(text.encode("utf-8")) <= cap:
+        return text
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            cell.outputs = []
+    nb.metadata["course_outputs_removed"] = f"the outputs were longer than {size_text(cap)}"
+    text = _nbformat.writes(nb)
+    return text if len(text.encode("utf-8")) <= cap else None
+
+
+def size_text(n):
+    for unit, size in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= size:
+            return f"{n / size:g} {unit}"
+    return f"{n} bytes"
+
+
+def kill_kernel(client):
+    import signal
+    try:
+        pid = client.km.provisioner.process.pid
+        os.killpg(pid, signal.SIGKILL)
+    except (AttributeError, OSError):
+        pass
+
+
+def kill_leftovers(own_pid_namespace):
+    """Kill every process the notebook left behind, and reap them."""
+    import signal
+    me, parent = os.getpid(), os.getppid()
+    for _ in range(100):
+        found = False
+        for entry in os.listdir("/proc"):
+            if not entry.isdigit():
+                continue
+            pid = int(entry)
+            if pid in (me, parent, 1):
+                continue
+            try:
+                with open(f"/proc/{pid}/stat", "rb") as file:
+                    stat = file.read().rsplit(b")", 1)[1].split()
+            except OSError:
+                continue
+            state, ppid = stat[0], int(stat[1])
+            if state == b"Z":
+                continue
+            if own_pid_namespace or ppid == me:
+                found = True
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except OSError:
+                    pass
+        reap()
+        if not found:
+            return
+        time.sleep(0.01)
+
+
+def reap():
+    while True:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
