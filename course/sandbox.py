@@ -227,10 +227,13 @@ def _check_readable():
     """As root, the sandbox's user is nobody in particular: it must be able to read Python."""
     if os.geteuid() != 0:
         return
-    import nbclient
-    import numpy
-    probes = [Path(os.__file__), Path(sys.prefix) / "pyvenv.cfg", Path(sys.executable),
-              Path(nbclient.__file__), Path(numpy.__file__)]
+    import importlib.util
+    probes = [Path(os.__file__), Path(sys.prefix) / "pyvenv.cfg", Path(sys.executable)]
+    for name in ("nbclient", "ipykernel", "numpy"):  # found, not imported (that takes seconds)
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.origin:
+            raise SandboxUnavailable(f"{name} is not installed in {sys.prefix}" + _HINT)
+        probes.append(Path(spec.origin))
     for probe in probes:
         if probe.exists() and not _world_readable(probe):
             raise SandboxUnavailable(f"{probe} is not readable by other users, so not by the "
