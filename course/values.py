@@ -139,6 +139,8 @@ class _Encoder:
         self.max_depth = max_depth
         self.items = 0
         self.path = set()  # ids of the containers being encoded (to refuse cycles)
+        self.np = _module("numpy")
+        self.sp = _module("sympy")
 
     def count(self, n=1):
         self.items += n
@@ -146,10 +148,17 @@ class _Encoder:
             raise _TooBig
 
     def value(self, obj, depth):
-        self.count(1)
+        self.items += 1
+        if self.items > self.max_items:
+            raise _TooBig
+        cls = type(obj)
         if obj is None or obj is True or obj is False:
             return obj
-        np = _module("numpy")
+        if cls is int:  # the common exact types first
+            return {"int": _int_payload(obj)}
+        if cls is float:
+            return {"float": _float_payload(obj)}
+        np = self.np
         if np is not None and isinstance(obj, np.generic):
             return self.np_scalar(np, obj)
         if isinstance(obj, str):
@@ -173,7 +182,7 @@ class _Encoder:
             return {"unsupported": f"{_type_name(obj)} (contains itself)"}
         if np is not None and isinstance(obj, np.ndarray):
             return self.inside(obj, self.ndarray, np, obj, depth)
-        sp = _module("sympy")
+        sp = self.sp
         if sp is not None and isinstance(obj, sp.Basic) or _is_sympy_matrix(sp, obj):
             return self.inside(obj, self.sympy_top, sp, obj, depth)
         for kind, tag in ((list, "list"), (tuple, "tuple"), (set, "set"),
@@ -440,7 +449,8 @@ class _Decoder:
                 raise ValueError(f"ndarray shape {_show(shape)} is not a list of sizes")
             size *= n
             if size > self.max_nodes:
-                raise ValueError(f"ndarray of shape {_show(shape)} is too large")
+                raise ValueError(f"the value has more than {self.max_nodes} nodes "
+                                 f"(an ndarray of shape {_show(shape)})")
         data = _list(fields["data"], "ndarray data")
         if len(data) != size:
             raise ValueError(f"ndarray of shape {tuple(shape)} holds {size} elements, "
