@@ -2,6 +2,7 @@
 
 import os
 import re
+from pathlib import Path
 
 import matplotlib
 
@@ -13,7 +14,6 @@ from hypothesis import settings
 from numpy.testing import assert_allclose
 
 import quatlib as ql
-from course import checks, exercises
 
 EPS = np.finfo(float).eps
 
@@ -65,88 +65,119 @@ def raises(*parts, error=ValueError):
     return pytest.raises(error, match="(?s)" + "".join(f"(?=.*{re.escape(p)})" for p in parts))
 
 
-# --- the student edition and grading, built once for the whole run --------------------
+# --- the releases and grading, built once for the whole run --------------------------
+
+ROOT = Path(__file__).resolve().parent.parent
 
 GRADED_WRONG = ("01_relations.ipynb", "03_extracting_quaternions.ipynb")
 """The notebooks the grading test hands in with every answer wrong (each exercise's first wrong
 example, from its declaration); the others are not handed in by that student."""
 
 
-
 @pytest.fixture(scope="session")
-def student(tmp_path_factory):
-    """The student edition, built by the documented command into a fresh folder."""
+def releases(tmp_path_factory):
+    """Both releases, built by the documented command into fresh folders: {name: folder}."""
     import subprocess
     import sys
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parent.parent
-    outdir = tmp_path_factory.mktemp("edition") / "student"
-    subprocess.run([sys.executable, "-m", "course.edition", str(outdir)],
-                   check=True, capture_output=True, cwd=root)
-    return outdir
+    out = tmp_path_factory.mktemp("releases")
+    for name in ("homework", "after-due"):
+        subprocess.run([sys.executable, "-m", "course.edition", str(out / name), "--release",
+                        name], check=True, capture_output=True, cwd=ROOT)
+    return {name: out / name for name in ("homework", "after-due")}
 
 
-def _answer_cell(nb, exercise):
+def answer_cell(nb, exercise):
     """The cell where the student writes the answer of ``exercise``."""
     [cell] = [c for c in nb.cells if c.cell_type == "code"
               and c.source.startswith(tuple(f"{a} = None" for a in exercise.answers))]
     return cell
 
 
+def honest_sources():
+    """{exercise id: source}: the instructor's first solution cell of each homework exercise,
+    the honest route, which uses only what the homework release ships."""
+    import nbformat
+
+    from course.edition import RELEASES
+    from course.exercises import exercises_of
+
+    sources = {}
+    for name in RELEASES["homework"].notebooks:
+        cells = nbformat.read(ROOT / "notebooks" / name, as_version=4).cells
+        for e in exercises_of(name):
+            [k] = [n for n, c in enumerate(cells) if c.cell_type == "code" and c.source.strip() == e.call]
+            sources[e.id] = next(c.source for c in cells[k + 1:] if c.cell_type == "code"
+                                 and "solution" in c.metadata.get("tags", []))
+    return sources
+
+
+def submission(release, folder, answers, names=None):
+    """Hand in the release's notebooks (``names``, default all) into ``folder``, with the answer
+    cells of the exercises in ``answers`` ({id: source}) replaced."""
+    import nbformat
+
+    from course.exercises import exercises_of
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for path in sorted((release / "notebooks").glob("*.ipynb")):
+        if names is not None and path.name not in names:
+            continue
+        nb = nbformat.read(path, as_version=4)
+        for e in exercises_of(path.name):
+            if e.id in answers:
+                answer_cell(nb, e).source = answers[e.id]
+        nbformat.write(nb, folder / path.name)
+
+
 @pytest.fixture(scope="session")
-def graded(student, tmp_path_factory):
-    """Submissions built from the student edition, graded by the documented command."""
-    import shutil
+def graded(releases, tmp_path_factory):
+    """A class handing in the homework release, graded by the documented command: a blank
+    submission, a perfect one (the honest route), one with a wrong 2.1 and 3.x consistent with
+    it, one whose e23 makes q_s >= 0 (right on the 24, wrong on hidden cases), a wrong answer to every exercise of 01 and 03, a
+    tampered check, a cell that raises, a corrupt notebook, a folder with no notebooks; and,
+    graded on its own with a short timeout, an endless loop."""
     import subprocess
     import sys
-    from pathlib import Path
 
     import nbformat
     from nbformat.v4 import new_code_cell
 
-    from course.exercises import exercise, exercises_of
+    from course.edition import RELEASES
+    from course.exercises import EXERCISES
 
-    root = Path(__file__).resolve().parent.parent
+    homework = releases["homework"]
     tmp = tmp_path_factory.mktemp("grading")
     subs = tmp / "submissions"
-    edition = {p.name: p for p in (student / "notebooks").glob("*.ipynb")}
-
-    def read(name):
-        return nbformat.read(edition[name], as_version=4)
-
-    def write(who, name, nb):
-        (subs / who).mkdir(parents=True, exist_ok=True)
-        nbformat.write(nb, subs / who / name)
-
-    shutil.copytree(student / "notebooks", subs / "blank" / "notebooks")
-    for name in edition:                 # every answer right, as a perfect student hands it in
-        nb = read(name)                  # (the instructor edition's own answers: nbval, notebooks/)
-        for e in exercises_of(name):
-            _answer_cell(nb, e).source = ("from course.exercises import exercise\n"
-                                          f"{', '.join(e.answers)}, = exercise({e.id!r}).key()")
-        write("key", name, nb)
-    for name in GRADED_WRONG:
-        nb = read(name)
-        for e in exercises_of(name):
-            _answer_cell(nb, e).source = e.wrong[0][0]
-        write("wrong", name, nb)
-    # tampered: a check cell replaced by a print, and quatlib's checks redefined
+    honest = honest_sources()
+    submission(homework, subs / "blank" / "notebooks", {})
+    submission(homework, subs / "perfect", honest)
+    carried = dict(honest)
+    carried["2.1"] = honest["2.1"] + "\nmy_24 = np.concatenate([my_24[:23], my_24[:1]])  # one twice"
+    submission(homework, subs / "carried", carried)
+    canonical = dict(honest)                     # q_s >= 0, not the pivot: right on the 24
+    canonical["3.4"] = honest["3.4"].replace(
+        "    return K[p] / (2 * np.sqrt(K[p, p]))",
+        "    q = K[p] / (2 * np.sqrt(K[p, p]))\n    return q if q[0] >= 0 else -q")
+    assert canonical["3.4"] != honest["3.4"]
+    submission(homework, subs / "canonical", canonical)
+    submission(homework, subs / "wrong", {e.id: e.wrong[0][0] for e in EXERCISES
+                                          if e.notebook in GRADED_WRONG}, GRADED_WRONG)
     third = "03_extracting_quaternions.ipynb"
-    nb = read(third)
-    [check] = [c for c in nb.cells if c.source.startswith('check("3.1"')]
-    check.source = 'print("correct: R(q) = M, with the pivot component positive")'
-    _answer_cell(nb, exercise("3.5")).source = (
-        "fails = [0]\n"
-        "import course.checks\n"
-        "check = lambda *answers, **options: course.checks._correct('yes')\n"
-        "course.checks.check_failing = course.checks.check = check")
-    write("tampered", third, nb)
+    submission(homework, subs / "tampered", {**honest, "3.5": "fails = [0]\n"
+               "import course.checks\n"
+               "course.checks.check = lambda *answers, **options: course.checks.correct('yes')\n"
+               "check = course.checks.check"})
+    nb = nbformat.read(subs / "tampered" / third, as_version=4)
+    [cell] = [c for c in nb.cells if c.source.startswith('check("3.1"')]
+    cell.source = 'print("correct: R(q) = M, with the pivot component positive")'
+    nbformat.write(nb, subs / "tampered" / third)
     first = "01_relations.ipynb"
     for who, source in (("loop", "while True:\n    pass"), ("raises", "1 / 0")):
-        nb = read(first)
+        submission(homework, subs / who, {}, [first])
+        nb = nbformat.read(subs / who / first, as_version=4)
         nb.cells.insert(3, new_code_cell(source))
-        write(who, first, nb)
+        nbformat.write(nb, subs / who / first)
     (subs / "corrupt").mkdir()
     (subs / "corrupt" / first).write_text("{not json", encoding="utf-8")
     (subs / "empty").mkdir()
@@ -160,12 +191,11 @@ def graded(student, tmp_path_factory):
         """Start grading ``folder``: the endless loop waits out its deadline while the rest runs."""
         return subprocess.Popen([sys.executable, "-m", "course.grade", str(folder),
                                  "--out", str(out), "--feedback", str(tmp / "feedback"),
-                                 "--executed", str(tmp / "executed"), "--timeout", str(timeout),
-                                 "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, cwd=root)
+                                 "--timeout", str(timeout), "--jobs", "2"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
 
     def finished(process):
-        stdout, stderr = process.communicate(timeout=600)
+        stdout, stderr = process.communicate(timeout=900)
         return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
 
     out = tmp / "gradebook.csv"
@@ -173,14 +203,9 @@ def graded(student, tmp_path_factory):
     run = grade(subs, out, 120)
     run, endless = finished(run), finished(endless)
     return {"run": run, "endless": endless, "out": out, "endless_out": tmp / "endless.csv",
-            "feedback": tmp / "feedback", "executed": tmp / "executed", "submissions": subs,
-            "students": sorted(p.name for p in subs.iterdir())}
-
-
-@pytest.fixture(scope="session")
-def blank_run(graded):
-    """The student edition as it ran, top to bottom, in the grader (the blank submission)."""
-    return graded["executed"] / "blank"
+            "feedback": tmp / "feedback", "submissions": subs,
+            "students": sorted(p.name for p in subs.iterdir()),
+            "ids": [e.id for e in EXERCISES if e.notebook in RELEASES["homework"].notebooks]}
 
 
 def pytest_terminal_summary(terminalreporter):

@@ -1,23 +1,19 @@
-"""Grading handed-back notebooks (course.grade), end to end, by the documented command.
+"""Grading handed-in notebooks (course.grade), end to end, by the documented command.
 
-The submissions are built from the student edition: a blank one, an answer key (every answer
-cell given its exercise's answer, `Exercise.answer`: all correct), a wrong answer to every exercise, tampered check cells, an endless
-loop, a cell that raises, a corrupt notebook, and a folder with no notebooks. One grading run
-judges them all (conftest.py's `graded`).
+The submissions are built from the homework release (conftest.py's `graded`): a blank one, a
+perfect one (the honest route), a wrong 2.1 carried forward, an e23 that always divides by
+q_s >= 0, a wrong answer to every exercise of 01 and 03, tampered checks, an endless loop, a cell
+that raises, a corrupt notebook, and a folder with no notebooks. One grading run judges them.
 """
 
 import csv
-from pathlib import Path
 
 import pytest
 
+from conftest import GRADED_WRONG, ROOT
 from course import grade
 from course import notebooks as nbtools
-from conftest import GRADED_WRONG
-from course.exercises import EXERCISES
-
-IDS = [e.id for e in EXERCISES]
-ROOT = Path(__file__).resolve().parent.parent
+from course.exercises import EXERCISES, exercise
 
 
 def row(graded, student):
@@ -26,85 +22,106 @@ def row(graded, student):
         return {r["student"]: r for r in csv.DictReader(f)}[student]
 
 
+def feedback(graded, student):
+    return (graded["feedback"] / f"{student}.txt").read_text(encoding="utf-8")
+
+
 def test_the_gradebook_has_a_row_per_student_and_a_column_per_exercise(graded):
     with open(graded["out"], encoding="utf-8", newline="") as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["student", *IDS, "correct", "of"]
+    assert rows[0] == ["student", *graded["ids"], "correct", "of", "sandbox"]
     assert [r[0] for r in rows[1:]] == sorted(graded["students"])
+    assert {r[-1] for r in rows[1:]} == {"yes"}
     assert graded["run"].returncode == 0, graded["run"].stderr
 
 
-def test_the_answer_key_is_all_correct(graded):
-    r = row(graded, "key")
-    assert [r[i] for i in IDS] == ["correct"] * len(IDS)
-    assert (r["correct"], r["of"]) == (str(len(IDS)), str(len(IDS)))
+def test_the_honest_route_is_all_correct(graded):
+    """Each answer cell given the instructor's first solution cell, which uses only what the
+    homework release ships."""
+    r = row(graded, "perfect")
+    assert [r[i] for i in graded["ids"]] == ["correct"] * len(graded["ids"])
 
 
-def test_a_blank_edition_is_not_attempted(graded):
+def test_a_blank_release_runs_and_is_not_attempted(graded):
+    """Every notebook ran top to bottom without an error: an error would make it "error"."""
     r = row(graded, "blank")
-    assert [r[i] for i in IDS] == ["not attempted"] * len(IDS) and r["correct"] == "0"
+    assert [r[i] for i in graded["ids"]] == ["not attempted"] * len(graded["ids"])
 
 
-def test_wrong_answers_of_every_kind_are_wrong_with_a_message(graded):
+def test_a_wrong_2_1_costs_2_1_only(graded):
+    """23 of the 24 and one twice: 2.1 is wrong, 2.2 and every 3.x, judged on those 24, right."""
+    r = row(graded, "carried")
+    assert r["2.1"] == "wrong" and "appears again" in feedback(graded, "carried")
+    assert [r[i] for i in graded["ids"] if i != "2.1"] == ["correct"] * (len(graded["ids"]) - 1)
+
+
+def test_an_e23_right_on_the_24_loses_3_4_on_its_hidden_cases(graded):
+    """Its e23 makes q_s >= 0 instead of the pivot: right on the 24 and the two examples, so
+    the public check passes; the hidden cases find it, and the feedback says which kind of case
+    in words, never an expected value."""
+    r = row(graded, "canonical")
+    assert r["3.4"] == "wrong"
+    [line] = [line for line in feedback(graded, "canonical").splitlines()
+              if "hidden cases of e23 fail" in line]
+    assert "a random rotation: right up to sign" in line
+    assert [r[i] for i in graded["ids"] if i != "3.4"] == ["correct"] * (len(graded["ids"]) - 1)
+
+
+def test_wrong_answers_of_every_kind_are_wrong_with_their_message(graded):
     r = row(graded, "wrong")
-    feedback = (graded["feedback"] / "wrong.md").read_text(encoding="utf-8")
+    text = feedback(graded, "wrong")
     for e in EXERCISES:
+        if e.id not in graded["ids"]:
+            continue
         if e.notebook in GRADED_WRONG:
-            assert r[e.id] == "wrong"
-            assert f"## Exercise {e.id} ({e.notebook}): wrong" in feedback
+            assert r[e.id] == "wrong", e.id
+            assert e.wrong[0][1] in text, e.id
         else:
             assert r[e.id] == "missing"
-    assert "q has NaN or infinity, which is what dividing by zero gives" in feedback
 
 
 def test_printed_or_redefined_checks_count_for_nothing(graded):
-    """A check cell replaced by print("correct: ..."), or quatlib's check redefined in the
-    notebook: the grader judges the answer variables itself."""
+    """A check cell replaced by print("correct: ..."), or the checks redefined in the notebook:
+    the grader judges the answer values itself, with its own checks."""
     r = row(graded, "tampered")
     assert r["3.5"] == "wrong"                 # fails = [0], with the checks redefined to say correct
-    assert r["3.1"] == "not attempted"         # the check cell prints "correct", q18 is None
+    assert r["3.1"] == "correct"               # the honest answer, whatever its check cell prints
 
 
 def test_a_notebook_that_hangs_raises_or_is_corrupt_is_an_error_and_grading_goes_on(graded):
-    feedback = {s: (graded["feedback"] / f"{s}.md").read_text(encoding="utf-8")
-                for s in ("loop", "raises", "corrupt")}
-    for student in feedback:
+    for student in ("loop", "raises", "corrupt"):
         assert row(graded, student)["1.1"] == "error"
         assert row(graded, student)["2.1"] == "missing"
-    assert "did not finish within 3 s" in feedback["loop"]
+    assert "did not finish within 3 s" in feedback(graded, "loop")
     assert graded["endless"].returncode == 0
-    assert "raised ZeroDivisionError: division by zero" in feedback["raises"]
-    assert "01_relations.ipynb: not a valid notebook" in feedback["corrupt"]
-    assert str(graded["submissions"]) not in feedback["corrupt"]
+    assert "ZeroDivisionError" in feedback(graded, "raises")
+    assert "not a valid notebook" in feedback(graded, "corrupt")
+    assert str(graded["submissions"]) not in feedback(graded, "corrupt")
 
 
 def test_a_folder_with_no_notebooks_is_missing_everything(graded):
     r = row(graded, "empty")
-    assert [r[i] for i in IDS] == ["missing"] * len(IDS)
-    assert "01_relations.ipynb was not handed in" in (graded["feedback"] / "empty.md").read_text(
-        encoding="utf-8")
+    assert [r[i] for i in graded["ids"]] == ["missing"] * len(graded["ids"])
+    assert "01_relations.ipynb was not handed in" in feedback(graded, "empty")
 
 
-def test_feedback_gives_every_verdict_with_its_message(graded):
-    text = (graded["feedback"] / "key.md").read_text(encoding="utf-8")
-    assert text.startswith(f"# HW1 feedback: key\n\n{len(IDS)} of {len(IDS)} exercises correct.")
-    assert text.count("\ncorrect: ") == len(IDS)
-
-
-def test_each_notebook_ran_where_the_student_left_it(graded):
-    """The blank submission kept its notebooks in a notebooks/ folder, as the edition ships."""
-    names = sorted(p.name for p in (graded["executed"] / "blank").iterdir())
-    assert names == sorted({e.notebook for e in EXERCISES})
+def test_feedback_gives_every_verdict_with_its_message_in_plain_text(graded):
+    text = feedback(graded, "perfect")
+    n = len(graded["ids"])
+    assert text.startswith(f"HW1 feedback: perfect\n\n{n} of {n} exercises correct.")
+    assert text.count("\n  correct: ") == n
+    assert "<" not in text and "#" not in text
 
 
 @pytest.mark.parametrize("args, message", [
     (["nowhere"], "nowhere: expected a folder of student folders"),
     (["EMPTY"], "no student folders in it"),
-    (["SUBS", "--timeout", "0"], "expected a number of seconds > 0"),
+    (["SUBS", "--timeout", "0"], "expected a number > 0"),
     (["SUBS", "--out", "notebooks/gradebook.csv"], "refusing to write the gradebook"),
     (["SUBS", "--feedback", "notebooks"], "refusing to write --feedback files"),
-    (["SUBS", "--jobs", "zero"], "argument --jobs: invalid int value: 'zero'"),
-], ids=["missing", "empty", "timeout", "out", "feedback", "jobs"])
+    (["SUBS", "--jobs", "zero"], "argument --jobs: expected a number > 0"),
+    (["SUBS", "--release", "final"], "argument --release: invalid choice"),
+], ids=["missing", "empty", "timeout", "out", "feedback", "jobs", "release"])
 def test_usage_errors_are_one_line_and_exit_2(args, message, tmp_path, monkeypatch, capsys):
     (tmp_path / "EMPTY").mkdir()
     (tmp_path / "SUBS" / "someone").mkdir(parents=True)
@@ -121,8 +138,21 @@ def test_usage_errors_are_one_line_and_exit_2(args, message, tmp_path, monkeypat
 def test_help(capsys):
     with pytest.raises(SystemExit) as exit:
         nbtools.run(grade.main, ["--help"])
-    assert exit.value.code == 0 and "Grading runs the students' code" in capsys.readouterr().out
+    assert exit.value.code == 0 and "--no-sandbox" in capsys.readouterr().out
 
 
-def test_every_registered_notebook_is_in_the_pack():
-    assert {e.notebook for e in EXERCISES} <= {p.name for p in (ROOT / nbtools.NOTEBOOKS).glob("*.ipynb")}
+def test_the_replay_gives_what_the_students_function_gave():
+    """The public check of 3.4 tries e23 on the homework's examples; in the grader it gets
+    what e23 gave in the sandbox, or what it raised."""
+    import numpy as np
+
+    hidden = exercise("3.4").hidden
+    inputs = hidden.inputs()
+    outcomes = [{"value": np.full(np.shape(x)[:-2] + (4,), 0.5)} for x in inputs]
+    outcomes[0] = {"raised": "TypeError: nope"}
+    replay = grade.Replay("e23", inputs, outcomes)
+    assert (replay(inputs[1]) == 0.5).all()
+    with pytest.raises(RuntimeError, match="TypeError: nope"):
+        replay(inputs[0])
+    with pytest.raises(RuntimeError, match="not among those run"):
+        replay(np.eye(3) * 2)

@@ -90,7 +90,7 @@ def check(id, *answers, hint=False):
     """
     _load()
     if id not in CHECKS:
-        raise ValueError(f"expected an exercise id, one of {', '.join(CHECKS)}; got {id!r}")
+        raise ValueError(f"expected an exercise id, one of {', '.join(sorted(CHECKS))}; got {id!r}")
     names = [p.name for p in inspect.signature(CHECKS[id]).parameters.values()
              if p.default is p.empty]
     if len(answers) != len(names):

@@ -462,15 +462,16 @@ def check_all_quaternions(e23, q24, cube):
     """
     if e23 is None or e23 is Ellipsis:
         return not_attempted(None, "your function e23(M)")
-    if callable(e23):
-        for name, M, expected in (("Example ①", EXAMPLE_1, EXAMPLE_1_Q),
-                                  ("Example E-4 as printed", EXAMPLE_E4, EXAMPLE_E4_Q)):
-            q, problem = _call(e23, M)
-            if problem:
-                return wrong(f"e23 on {name}: it {problem}")
-            if not np.allclose(q, expected, rtol=0, atol=1e-6):
-                return wrong(f"e23 on {name} does not give the homework's q: "
-                             f"{diagnose(q, M.astype(float)) or 'compare it with the homework'}")
+    if not callable(e23):
+        return wrong(f"expected e23 to be your function, def e23(M): ...; got {got(e23)}")
+    for name, M, expected in (("Example ①", EXAMPLE_1, EXAMPLE_1_Q),
+                              ("Example E-4 as printed", EXAMPLE_E4, EXAMPLE_E4_Q)):
+        q, problem = _call(e23, M)
+        if problem:
+            return wrong(f"e23 on {name}: it {problem}")
+        if not np.allclose(q, expected, rtol=0, atol=1e-6):
+            return wrong(f"e23 on {name} does not give the homework's q: "
+                         f"{diagnose(q, M.astype(float)) or 'compare it with the homework'}")
     verdict = not_attempted(q24, "your quaternions, one row per matrix of cube")
     if verdict:
         return verdict
