@@ -29,6 +29,27 @@ The contract
   installation wherever it lives) and the runner drops to that user before it reads anything
   of the student's. Run as another user, ``bwrap`` runs unprivileged in a user namespace and
   the processes keep that user's uid (RLIMIT_NPROC then counts all of that user's processes).
+* The command line (options passed through ``--args FD``, so that the sandbox's
+  /proc/1/cmdline shows no host path)::
+
+      bwrap --unshare-pid --unshare-net --unshare-ipc --unshare-uts --unshare-cgroup-try
+            --cap-add CAP_SETUID --cap-add CAP_SETGID        # as root; else --unshare-all
+            --die-with-parent --new-session --clearenv --hostname sandbox
+            --ro-bind /usr /usr --symlink usr/bin /bin ...    # /bin /sbin /lib /lib64 as on the host
+            --perms 0755 --dir <each folder above> --ro-bind <python install> <same>
+            --ro-bind <virtualenv> <same>                     # when not under /usr
+            --proc /proc --dev /dev
+            --perms 1777 --size <scratch> --tmpfs /scratch --symlink /scratch/tmp /tmp
+            --perms 0444 --ro-bind-data FD /opt/course/runner/sandbox_runner.py
+            --perms 0444 --ro-bind-data FD /opt/course/runner/values.py
+            --perms 0400 --ro-bind-data FD /opt/course/job.json
+            --ro-bind <library> /opt/course/library --chdir /scratch
+            --setenv PATH /usr/bin:/bin --setenv LANG C.UTF-8
+            -- <sys.executable> -I /opt/course/runner/sandbox_runner.py /opt/course/job.json
+
+  No /etc, no /home, nothing of /root but the Python installation if it lives there, no
+  repository, no other student. The runner, values.py and the job are copies (memfds), not
+  binds of the course's files.
 * ``sandbox=False`` runs the same runner as a plain subprocess in a fresh temporary folder,
   with the same rlimits (RLIMIT_NPROC does not bind root), but with the machine's files and
   network in reach: every result says ``sandboxed=False`` so that the grader can say so.
@@ -283,7 +304,7 @@ def _bwrap_env():
 
 def _memfd(name, data):
     fd = os.memfd_create(name, 0)  # not close-on-exec: bwrap reads it
-    os.write(fd, data) if len(data) < 2**16 else _write_all(fd, data)
+    _write_all(fd, data)
     os.lseek(fd, 0, os.SEEK_SET)
     return fd
 

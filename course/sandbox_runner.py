@@ -37,6 +37,12 @@ notebook, every process it left is killed: with ``own_pid_namespace`` every proc
 namespace but this one and its parent, otherwise those that ended up as children of this
 runner (it is a child subreaper).
 
+Output is counted twice: by the runner as it arrives (every kind of output) and by a
+preamble cell that the runner sends first to each kernel, which wraps the kernel's output
+streams and ends the kernel (exit status 97) once they took more than the cap: a cell that
+prints in a tight loop holds its output back until it ends, so the runner alone would only
+see it, all at once, at the deadline.
+
 Everything this runner reports comes from a process that the student's code could reach (it
 runs as the same user); the caller must treat it as untrusted data.
 """
@@ -193,6 +199,8 @@ def run_one(job, name, text, work):
     with client.setup_kernel():
         deadline = time.monotonic() + timeout  # from when the kernel is ready
         stopped = None  # why the kernel can take no more requests: "timeout" or a reason
+        harness(client, nb, PREAMBLE.format(cap=int(job["output"]), code=OUTPUT_EXIT),
+                deadline)
         code_number = 0
         for index, cell in enumerate(nb.cells):
             if cell.cell_type != "code":
@@ -211,7 +219,7 @@ def run_one(job, name, text, work):
                 stopped = "timeout"
                 break
             except DeadKernelError:
-                stopped = printed if client.overflow else died
+                stopped = printed if overflowed(client) else died
                 break
         if stopped is None:
             outcome = harness(client, nb, export_code(job, name), deadline)
@@ -242,7 +250,7 @@ def run_one(job, name, text, work):
                         continue
                 results.append({"timeout": True} if stopped == "timeout"
                                else {"raised": stopped})
-        if record["why"] is None and client.overflow:
+        if record["why"] is None and overflowed(client):
             record["why"] = printed
         record["ran"] = record["why"] is None
     if job["keep_executed"]:
@@ -269,7 +277,7 @@ def harness(client, nb, code, deadline):
     except CellTimeoutError:
         return "timeout"
     except DeadKernelError:
-        return "overflow" if client.overflow else "died"
+        return "overflow" if overflowed(client) else "died"
     except CellExecutionError:
         return "nothing"
     finally:
@@ -287,6 +295,47 @@ def harness(client, nb, code, deadline):
 
 
 _NONCE = None  # starts the harness cells' result lines (set from the job)
+
+
+OUTPUT_EXIT = 97
+"""The exit status of a kernel that the preamble stopped for printing too much."""
+
+PREAMBLE = """\
+def _course_preamble():
+    # The kernel sends what a cell prints when its I/O thread gets to it, which a cell that
+    # prints in a tight loop can put off until it ends: one message of everything. So the
+    # kernel counts what is written to its output streams itself, and ends past the cap.
+    # (IPython swaps the streams' write for each cell, so the count is put around it at
+    # the start of every cell.)
+    import os, sys
+    written = [0]
+    def counted(write):
+        def counted_write(string, *args, **kwargs):
+            if isinstance(string, str):
+                written[0] += len(string)
+                if written[0] > {cap}:
+                    os._exit({code})
+            return write(string, *args, **kwargs)
+        return counted_write
+    def count_this_cell(*args):
+        for stream in (sys.stdout, sys.stderr):
+            stream.write = counted(stream.write)
+    get_ipython().events.register("pre_run_cell", count_this_cell)
+try:
+    _course_preamble()
+finally:
+    del _course_preamble
+"""
+
+
+def overflowed(client):
+    """The kernel printed more than the cap (counted here, or by the kernel's preamble)."""
+    if client.overflow:
+        return True
+    try:
+        return client.km.provisioner.process.poll() == OUTPUT_EXIT
+    except AttributeError:
+        return False
 
 
 LOADER = """\

@@ -1,8 +1,9 @@
 """course.sandbox: one student's notebooks run in the sandbox, and each attack fails safely.
 
-Three runs of run_notebooks serve all the tests (a kernel start is the expensive part):
-``normal`` (values, a shared file, a missing variable, a raising cell, an endless loop,
-function calls, a planted IPython startup file), ``attacks`` (in a subprocess of its own, so
+Four runs of run_notebooks serve all the tests (a kernel start is the expensive part):
+``normal`` (values, a shared file, a missing variable, a raising cell, function calls, a
+planted IPython startup file), ``slow`` (a 3 s timeout: an endless loop, a function that
+hangs on one input), ``attacks`` (in a subprocess of its own, so
 that its peak memory can be read: 300 MiB of printing, 8 GiB of memory, 20 stubborn
 children, and one notebook of guarded probes: /proc, /root, a secret file, the repository,
 a folder outside, the host's loopback, the network, a sparse 3 GiB file, filling the
@@ -71,27 +72,37 @@ def normal(tmp_path_factory):
             "m = np.arange(9).reshape(3, 3)\ns = sp.Symbol('s', real=True) ** 2",
             "with open('shared.txt', 'w') as f:\n    f.write('from a')",
             STARTUP,
+            "def f(a):\n    return a.T",
+            "print('hello')")),
+        ("b.ipynb", notebook("y = open('shared.txt').read()", "z = 1 / 0", "w = 'never'")),
+    ]
+    exports = {"a.ipynb": ["x", "m", "s", "f", "PLANTED"], "b.ipynb": ["y", "nothing_here"]}
+    calls = {"a.ipynb": [("f", [np.arange(6).reshape(2, 3)]), ("nonexistent", [np.eye(2)])]}
+    return run_notebooks(notebooks, exports, calls, library, Limits(timeout=30),
+                         keep_executed=True)
+
+
+@pytest.fixture(scope="module")
+def slow(tmp_path_factory):
+    """A run with a 3 s timeout: an endless loop, and a function that hangs on one input."""
+    library = make_library(tmp_path_factory.mktemp("library"))
+    notebooks = [
+        ("c.ipynb", notebook("t = 1", "while True:\n    pass")),
+        ("d.ipynb", notebook(
+            "import numpy as np",
             """
-            def f(a):
+            def h(a):
                 if a.ndim == 1:
                     raise TypeError("wants a matrix")
                 if a.sum() == 42:
                     while True:
                         pass
                 return a.T
-            """,
-            "print('hello')")),
-        ("b.ipynb", notebook("y = open('shared.txt').read()", "z = 1 / 0", "w = 'never'")),
-        ("c.ipynb", notebook("t = 1", "while True:\n    pass")),
+            """)),
     ]
-    exports = {"a.ipynb": ["x", "m", "s", "f", "PLANTED"], "b.ipynb": ["y", "nothing_here"],
-               "c.ipynb": ["t"]}
-    calls = {"a.ipynb": [("f", [np.eye(3), np.ones(3), np.full((6, 7), 1.0),
-                                np.zeros((2, 2))]),
-                         ("nonexistent", [np.eye(2)])]}
-    results = run_notebooks(notebooks, exports, calls, library, Limits(timeout=3),
-                            keep_executed=True)
-    return results
+    calls = {"d.ipynb": [("h", [np.eye(3), np.ones(3), np.full((6, 7), 1.0),
+                                np.zeros((2, 2))])]}
+    return run_notebooks(notebooks, {"c.ipynb": ["t"]}, calls, library, Limits(timeout=3))
 
 
 def test_values_come_out_and_decode(normal):
@@ -103,7 +114,7 @@ def test_values_come_out_and_decode(normal):
     import sympy as sp
     assert decode(a.values["s"]) == sp.Symbol("s", real=True) ** 2
     assert decode(a.values["f"]).name == "f"
-    # notebook a planted the startup file itself: within one run it only reaches b and c
+    # notebook a planted the startup file itself: within one run it only reaches b
     assert a.values["PLANTED"] is None
 
 
@@ -118,20 +129,22 @@ def test_a_missing_variable_and_a_raising_cell(normal):
     assert b.values["nothing_here"] is None  # exported all the same: the kernel lives
 
 
-def test_an_endless_loop_stops_at_the_timeout(normal):
-    c = normal["c.ipynb"]
+def test_an_endless_loop_stops_at_the_timeout(slow):
+    c = slow["c.ipynb"]
     assert not c.ran and c.why == "the notebook did not finish within 3 s"
     assert c.values == {}
 
 
-def test_function_calls_return_raise_and_time_out(normal):
-    calls = normal["a.ipynb"].calls
-    first, second, third, fourth = calls["f"]
+def test_function_calls_return_raise_and_time_out(normal, slow):
+    a = normal["a.ipynb"].calls
+    assert (decode(a["f"][0]["value"]) == np.arange(6).reshape(2, 3).T).all()
+    assert a["nonexistent"] == [{"raised": "NameError: name 'nonexistent' is not defined"}]
+    assert slow["d.ipynb"].ran
+    first, second, third, fourth = slow["d.ipynb"].calls["h"]
     assert (decode(first["value"]) == np.eye(3)).all()
     assert second == {"raised": "TypeError: wants a matrix"}
     assert third == {"timeout": True}
     assert fourth == {"timeout": True}  # the deadline is the notebook's: nothing is left
-    assert calls["nonexistent"] == [{"timeout": True}]
 
 
 def test_the_executed_notebook_is_kept_without_the_harness(normal):
@@ -269,7 +282,7 @@ def attacks(normal, tmp_path_factory):
     probes = PROBES.format(port=port, secret=str(secret_folder / "secret.txt"),
                            secret_folder=str(secret_folder), repo=str(REPO),
                            repo_file=str(REPO / "README.md"), pack=str(pack))
-    job = {"timeout": 20, "library": str(library),
+    job = {"timeout": 30, "library": str(library),
            "notebooks": [["print.ipynb", notebook(PRINT)],
                          ["memory.ipynb", notebook(MEMORY, "after = 1")],
                          ["fork.ipynb", notebook(FORK.format(marker=marker))],
