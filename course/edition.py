@@ -67,6 +67,14 @@ AFTER_DUE_LIBRARY = HOMEWORK_LIBRARY + (
     "course/checks/after_due.py",
 )
 
+INSTRUCTOR_ONLY = (
+    "course/exercises.py", "course/keys.py", "course/demo.py", "course/edition.py",
+    "course/grade.py", "course/handouts.py", "course/slides.py", "course/notebooks.py",
+    "course/intake.py", "course/sandbox.py", "course/sandbox_runner.py", "course/values.py",
+)
+"""What no release holds: the declarations of the exercises and their answer keys and hidden
+cases, the lecture demo, and the tools."""
+
 RELEASES = {
     "homework": Release(
         "homework", ("01_relations.ipynb", "02_the_24_matrices.ipynb",

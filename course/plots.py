@@ -91,8 +91,6 @@ def plot_terms_vs_angle(ax, angles, terms):
     for r in range(4):
         ax.plot(degrees, terms[:, r], color=COMPONENT_COLORS[r], label=TERM_LABELS[r])
     ax.axhline(1, color="0.4", linestyle=":", linewidth=1)
-    ax.text(degrees[-1], 1, "the largest term is never below 1 ", ha="right", va="bottom",
-            color="0.4", fontsize="small")
     ax.set(xlim=(degrees[0], degrees[-1]), ylim=(0, 4.2),
            xlabel=r"rotation angle $\theta$ (degrees)", ylabel=r"E-42 term $4q^2$")
     ax.legend(loc="upper center", ncols=4, fontsize="small")

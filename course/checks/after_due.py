@@ -185,6 +185,6 @@ def check_hughes_failures(hughes_fails):
         return wrong(problem, "where η = ½√(1 + m11 + m22 + m33) is 0, compare the signs of "
                                "√((1 + m11)/2), √((1 + m22)/2), √((1 + m33)/2) with those of "
                                "ql.from_matrix(cube[n])")
-    return correct(f"the Hughes method gets exactly these {len(expected)} wrong, the half-turns "
-                    "about +x−y, +x−z and +y−z: there η = 0, and its unsigned roots "
-                    "√((1 + m_ii)/2) drop the opposite signs of the two nonzero components")
+    return correct(f"the Hughes method gets exactly these {len(expected)} wrong, "
+                   f"{_kinds(expected)}: there η = 0, and its unsigned roots √((1 + m_ii)/2) "
+                   "lose a sign")

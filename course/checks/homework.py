@@ -110,8 +110,8 @@ def check_sum_of_terms(terms, total):
     if sp.expand(expanded - sum(K[p, p] for p in range(4))) != 0:
         return wrong(f"total expands to {sp.sstr(expanded)[:60]}, which is not the sum of your "
                      "four terms: add them, each once")
-    return correct("the four E-42 terms sum to 4 for every matrix: each of m11, m22, m33 "
-                   "comes twice with +, twice with −")
+    return correct("your four terms are the E-42 terms, for every matrix, and total is their "
+                   "sum as sympy simplifies it")
 
 
 # --- notebook 02 -------------------------------------------------------------------------
@@ -171,8 +171,7 @@ def check_24(my_24):
                      "± axes, each once, but some are missing",
                      "turn a cube about each of its symmetry axes: through faces, through "
                      "opposite corners, through the midpoints of opposite edges")
-    return correct("all 24 rotations, each once: the identity, 6 quarter-turns, 3 face "
-                   "half-turns, 8 third-turns, 6 edge half-turns")
+    return correct("all 24 rotations that send the axes onto ± axes, each once")
 
 
 def _given(cube, where="exercise 2.1 (my_24, notebook 02)"):
@@ -245,7 +244,7 @@ def check_orthogonal(products, my_24):
                        "it is not I, so that one is not orthogonal (see exercise 2.1)")
     how = ("exactly (integer arithmetic)" if np.asarray(products).dtype.kind in "iu"
            else "to rounding (floating point; integer matrices make it exact)")
-    return correct(f"M Mᵀ = I for all {len(M)}, {how}: every M is orthogonal")
+    return correct(f"M Mᵀ = I for all {len(M)}, {how}")
 
 
 # --- notebook 03 -------------------------------------------------------------------------
@@ -489,8 +488,7 @@ def check_all_quaternions(e23, q24, cube):
         n = bad[0]
         return wrong(f"{len(bad)} of your {len(judged)} are wrong; the first, item {n}: "
                      f"{found[n]}", f"work item {n} by hand, as Example ① does")
-    return correct(f"all {len(judged)}: R(q) = M, each with its pivot component positive; "
-                   f"with the pivot none fails, since the largest E-42 term is at least 1"
+    return correct(f"all {len(judged)}: R(q) = M, each with its pivot component positive"
                    f"{_skipped(M)}")
 
 
@@ -517,5 +515,4 @@ def check_failing(fails, cube):
     if problem:
         return wrong(problem, "4q_s² = 1 + m11 + m22 + m33: where is it 0?")
     return correct(f"dividing by q_s fails on exactly these {len(expected)}: there "
-                   f"4q_s² = 1 + m11 + m22 + m33 = 0, so q_s = cos(θ/2) = 0, θ = 180°"
-                   f"{_skipped(M)}")
+                   f"4q_s² = 1 + m11 + m22 + m33 = 0{_skipped(M)}")
