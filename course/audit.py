@@ -1,4 +1,5 @@
-"""Other libraries' matrix-to-quaternion conversions, in quatlib's convention, and how they fail.
+"""The library audit: other libraries' matrix-to-quaternion conversions in quatlib's convention,
+where they fail, and how far they are from 40-digit references.
 
 `conversions` gives one adapter per library and method: ``f(M)`` takes one rotation matrix
 (3, 3) and returns the quaternion ``(q_s, q_i, q_j, q_k)``, scalar first, of the rotation
@@ -6,29 +7,47 @@ that `quatlib.to_matrix` maps back to M, if the library gets it right. Each libr
 own order (scalar first or last), sense (active, ``v' = M v``, or passive, ``v' = Mᵀ v``) and
 product (Hamilton's ``ij = k`` or JPL's ``ij = -k``); each adapter says in one line which
 are its library's, and converts. The adapters only reorder; they never repair an answer,
-so a library's failure shows as it is.
+so a library's failure shows as it is. `scipy_from_matrix` also takes a stack (..., 3, 3).
 
-The libraries are imported inside the adapters, when called: ``import quatlib`` (and
-``import quatlib.peers``) imports none of them.
+What is measured, and how:
 
-`outcome` says what one conversion does with one matrix ("ok", "raises ZeroDivisionError",
-"zero quaternion", "wrong rotation", ...), `failures` lists where each one fails, `errors`
-measures them against `quatlib.precision`'s 40-digit references, and `time_per_call` times them.
+- `outcome` says what one conversion does with one matrix ("ok", "raises ZeroDivisionError",
+  "zero quaternion", "wrong rotation", ...): R(q) (E-39) against M, so a sign is never a
+  failure; `failures` lists where each one fails, e.g. on the 24 cube rotations.
+- `errors` measures a conversion against references known to `DIGITS` digits (mpmath, which
+  ships with sympy; they are made in `course.references`, whose functions are imported here):
+  a reference is a unit quaternion (`exact_quaternions`, `exact_near_half_turns`), the input
+  is its rotation matrix rounded once to float64 (`rounded_matrices`), and the error is
+  ``|q - q_exact|`` up to sign (q and -q are the same rotation), the largest of the four
+  components, in units of machine epsilon; infinity where the conversion gave no answer.
+  `error_table` shows them as text, for notebooks 04 and 07 alike.
+- `time_per_call` times a conversion, `timing_table` shows the times.
+
+The libraries are imported inside the adapters, when called: ``import course.audit`` imports
+none of them.
 
 Examples
 --------
->>> import numpy as np
 >>> f = conversions()["scipy Rotation.from_matrix"]
 >>> f(np.diag([1.0, -1.0, -1.0]))                # a half-turn about x: q = (0, 1, 0, 0)
 array([0., 1., 0., 0.])
 >>> outcome(f, np.eye(3)), outcome(lambda M: [0.0, 0.0, 0.0, 0.0], np.eye(3))
 ('ok', 'zero quaternion')
+>>> q_exact = exact_quaternions([1, 1, 1, 1])     # (1, 1, 1, 1) / 2, to 40 digits
+>>> M = rounded_matrices(q_exact)
+>>> M
+array([[0., 0., 1.],
+       [1., 0., 0.],
+       [0., 1., 0.]])
+>>> print(errors(f, M, q_exact))
+0.0
 """
 
 import importlib.metadata
 import timeit
 import warnings
 
+import mpmath
 import numpy as np
 
 from quatlib.cube import KINDS, cube_kinds
@@ -36,12 +55,14 @@ from quatlib.extraction import from_matrix
 from quatlib.relations import rotation_entries
 from quatlib.validation import as_rotation, stack
 
+from .references import DIGITS, exact, exact_near_half_turns, exact_quaternions, rounded_matrices
+
 EPS = np.finfo(np.float64).eps
+"""Machine epsilon of float64, 2⁻⁵², the unit of every error here."""
 
 ATOL = 16 * EPS
 """How far ``|q|`` may be from 1, and R(q) from M (largest entry), for an answer to count as
 right: a few eps, the rounding of E-39 itself."""
-
 
 # --- the adapters, one per library and method ------------------------------------------
 # Each returns what its library computes, as a float (or complex) array of shape (4,) in
@@ -73,10 +94,18 @@ def quatlib_always_q_s(M):
 
 
 @_states("scalar last (x, y, z, w), active, Hamilton: rolled to scalar first")
-def scipy_from_matrix(M):
-    """scipy ``Rotation.from_matrix``: scalar last ``(x, y, z, w)``, active, Hamilton; rolled."""
+def scipy_from_matrix(M, *, canonical=False, assume_valid=False):
+    """scipy ``Rotation.from_matrix``: scalar last ``(x, y, z, w)``, active, Hamilton; rolled.
+
+    Takes one matrix (3, 3) or a stack (..., 3, 3) and returns (4,) or (..., 4). scipy pivots
+    like E.2.3 but breaks ties towards the vector part (it tries q_i, q_j, q_k, then q_s);
+    ``canonical=True`` asks it for the sign with ``q_s >= 0`` instead. ``assume_valid=True``
+    is scipy's own option (scipy 1.16 and later): it skips scipy's orthogonalization.
+    """
     from scipy.spatial.transform import Rotation
-    return np.roll(Rotation.from_matrix(_floats(M)).as_quat(), 1)
+    options = {"assume_valid": True} if assume_valid else {}
+    rotation = Rotation.from_matrix(np.array(M, dtype=np.float64), **options)
+    return np.roll(rotation.as_quat(canonical=canonical), 1, axis=-1)
 
 
 @_states("scalar first (a, b, c, d), active, Hamilton; symbolic, evaluated")
@@ -245,8 +274,9 @@ def versions(distributions=DISTRIBUTIONS):
 
     Examples
     --------
-    >>> versions(["sympy"])
-    {'sympy': '1.14.0'}
+    >>> import numpy
+    >>> versions(["numpy"]) == {"numpy": numpy.__version__}
+    True
     """
     return {name: importlib.metadata.version(name) for name in distributions}
 
@@ -466,43 +496,113 @@ def round_trip(f, Ms):
     return worst
 
 
+def _answers(f, M, stacks):
+    """f's answers to the matrices M (n, 3, 3), complex (n, 4); NaN where it gave none (it
+    raised, or did not return four numbers). ``stacks``: f takes the whole stack at once."""
+    answers = np.full((len(M), 4), np.nan, dtype=np.complex128)
+    if stacks:
+        q, error = _call(f, M)
+        if error is None and q.shape == answers.shape and q.dtype.kind in "iufc":
+            answers[:] = q
+            return answers
+    for n, m in enumerate(M):                             # one at a time
+        q, error = _call(f, m)
+        if error is None and q.shape == (4,) and q.dtype.kind in "iufc":
+            answers[n] = q
+    return answers
+
+
+def errors(f, M, q_exact, *, stacks=False):
+    """Error of conversion f on each matrix, in eps against its 40-digit reference, up to sign.
+
+    The error of an answer q is ``max_c |q_c - q_exact_c|`` for the nearer of ``±q``, computed
+    to `DIGITS` digits, in units of `EPS`. Infinity where f gave no answer: it raised, or
+    returned something other than four finite real numbers (complex, NaN, infinite). A wrong
+    or non-unit answer is measured as it is (the zero quaternion is off by about 1, some
+    10^15 eps).
+
+    Parameters
+    ----------
+    f : callable
+        A conversion: ``f(M)`` of one matrix (3, 3) is ``(q_s, q_i, q_j, q_k)``, as from
+        `conversions`.
+    M : array_like, shape (..., 3, 3)
+        The matrices, as from `rounded_matrices`.
+    q_exact : ndarray of mpmath numbers, shape (..., 4)
+        Their exact quaternions, as from `exact_quaternions` or `exact_near_half_turns`.
+    stacks : bool
+        f also takes the whole stack at once, (n, 3, 3) to (n, 4), as `quatlib.from_matrix`
+        and `scipy_from_matrix` do: it is called once (one matrix at a time only if that
+        raises). Else f is called on one matrix at a time.
+
+    Returns
+    -------
+    errors : ndarray of float, shape (...)
+
+    Examples
+    --------
+    >>> q_exact = exact_quaternions([[1, 0, 0, 0], [0, 1, 0, 0]])  # the identity, a half-turn
+    >>> errors(quatlib_always_q_s, rounded_matrices(q_exact), q_exact)
+    array([ 0., inf])
+    """
+    M = np.asarray(M, dtype=np.float64)
+    shape = M.shape[:-2]
+    M = M.reshape(-1, 3, 3)
+    q_exact = np.broadcast_to(np.asarray(q_exact, dtype=object), shape + (4,)).reshape(-1, 4)
+    q = _answers(f, M, stacks)
+    answered = (np.isfinite(q) & (q.imag == 0)).all(axis=-1)
+    result = np.full(len(M), np.inf)
+    if answered.any():
+        with mpmath.workdps(DIGITS):
+            q, reference = exact(q.real[answered]), q_exact[answered]
+            nearer = np.minimum(np.abs(q - reference).max(axis=-1),
+                                np.abs(q + reference).max(axis=-1))
+            result[answered] = np.asarray(nearer).astype(np.float64) / EPS
+    return result.reshape(shape)
+
+
 FEW = 8
 """An error of at most this many eps is rounding, shown as ``≤8`` in `error_table`: below it,
 the digits depend on the LAPACK build under numpy (eigenvector methods), not on the method."""
 
 
-def _eps(e):
-    """An error in eps as a table entry: ≤8, one significant digit above, ∞ for no answer."""
-    return "∞" if not np.isfinite(e) else f"≤{FEW}" if e <= FEW else f"{e:.1g}"
+def error_table(deltas, errs, *, label="δ", rounding=FEW):
+    """The largest error at each δ, one row per conversion, one column per δ: text.
 
-
-def error_table(deltas, errs, *, label="δ"):
-    """The largest error at each δ, one row per conversion: text.
-
-    Entries are ``≤8`` for at most `FEW` eps (rounding, whose last digits differ between
-    numpy versions), else the error to one significant digit, or ∞ where at least one
-    axis got no answer.
+    Each entry is the largest error of the rotations at that δ: ``≤8`` for at most
+    ``rounding`` eps (whose last digits may differ between numpy versions), else the error to
+    one significant digit; ``k✗`` where k of them got no answer (infinity). A last line says so.
 
     Parameters
     ----------
     deltas : array_like, shape (n,)
         The column headings (δ, or whatever ``label`` names).
     errs : dict
-        ``{name: errors of shape (n, axes)}`` in eps, as from `errors`.
+        ``{name: errors of shape (n, rotations)}`` in eps, as from `errors`.
+    label : str
+        What the columns are.
+    rounding : float
+        Errors up to this many eps are shown as ``≤rounding``.
 
     Examples
     --------
     >>> print(error_table([1e-3, 1e-9], {"a": np.array([[0.5, 3.0], [1e5, np.inf]])}))
       δ =  1e-03  1e-09
-    a       ≤8      ∞
+    a       ≤8     1✗
+    <BLANKLINE>
+    largest of the 2 errors in each column, in eps; ≤8: at most 8 eps; k✗: k got no answer
     """
     deltas = np.asarray(deltas, dtype=float)
     width = max(map(len, errs))
     lines = [f"{label + ' =':>{width}}" + "".join(f"{d:>7.0e}" for d in deltas)]
     for name, e in errs.items():
-        e = np.asarray(e, dtype=float)
-        worst = np.where(np.isfinite(e).all(axis=1), e.max(axis=1), np.inf)
-        lines.append(f"{name:<{width}}" + "".join(f"{_eps(x):>7}" for x in worst))
+        e = np.asarray(e, dtype=float).reshape(len(deltas), -1)
+        cells = [f"{np.isinf(row).sum()}✗" if np.isinf(row).any()
+                 else f"≤{rounding:g}" if row.max() <= rounding else f"{row.max():.1g}"
+                 for row in e]
+        lines.append(f"{name:<{width}}" + "".join(f"{cell:>7}" for cell in cells))
+    lines += ["", f"largest of the {e.shape[1]} errors in each column, in eps; "
+                  f"≤{rounding:g}: at most {rounding:g} eps; k✗: k got no answer"]
     return "\n".join(lines)
 
 
@@ -519,44 +619,6 @@ def timing_table(times):
     fastest = min(times.values())
     return "\n".join(f"{name:<{width}} {t * 1e6:5.1f} µs {t / fastest:5.0f}×"
                      for name, t in times.items())
-
-
-def errors(f, M, q_exact):
-    """Error of conversion f on each matrix, in eps against the 40-digit references, up to sign.
-
-    Infinity where it gave no answer: it raised, or returned something that is not four
-    finite real numbers. A wrong or non-unit answer is measured as it is (the zero
-    quaternion is off by about 1, some 10^15 eps).
-
-    Parameters
-    ----------
-    f : callable
-        One conversion, as from `conversions`.
-    M : ndarray, shape (n, 3, 3)
-        The matrices, as from `quatlib.precision.rounded_matrices`.
-    q_exact : ndarray of mpmath numbers, shape (n, 4)
-        Their exact quaternions.
-
-    Returns
-    -------
-    errors : ndarray, shape (n,)
-    """
-    from . import precision                               # mpmath (and scipy) only here
-    M = np.asarray(M, dtype=np.float64).reshape(-1, 3, 3)
-    q_exact = np.asarray(q_exact, dtype=object).reshape(-1, 4)
-    answers = np.zeros((len(M), 4))
-    none = np.zeros(len(M), bool)
-    for n, m in enumerate(M):
-        q, error = _call(f, m)
-        if (error is not None or q.shape != (4,) or (q.dtype.kind == "c" and (q.imag != 0).any())
-                or not np.isfinite(q.real).all()):
-            none[n] = True
-        else:
-            answers[n] = q.real
-    result = np.full(len(M), np.inf)
-    if (~none).any():
-        result[~none] = precision.errors_in_eps(answers[~none], q_exact[~none])
-    return result
 
 
 def time_per_call(f, M, *, number=20, repeat=5):

@@ -619,7 +619,7 @@ def check_failing(fails):
 
 def _expected_sign_flips():
     """Exercise 4.1's answer, as the check expects it: ``(flips,)``, a list of matrix numbers (scipy's, compared)."""
-    from .precision import scipy_from_matrix             # scipy only when this runs
+    from .audit import scipy_from_matrix                 # scipy only when this runs
     cube = cube_rotations()
     return [int(n) for n in
              np.flatnonzero((from_matrix(cube) * scipy_from_matrix(cube)).sum(axis=-1) < 0)]

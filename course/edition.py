@@ -96,7 +96,7 @@ def _refuse_overlap(outdir):
 
 
 RELEASE = ("quatlib", "course/__init__.py", "course/checks.py", "course/plots.py",
-           "course/precision.py", "course/audit.py")
+           "course/references.py", "course/audit.py")
 """What the student edition copies of the library, whole modules and packages: quatlib, and of
 the course package the self-checks and what the notebooks use. Never the declarations, the
 answer keys, the tools or the demo."""

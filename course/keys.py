@@ -123,7 +123,7 @@ def key_failing():
 
 
 def key_sign_flips():
-    from .precision import scipy_from_matrix
+    from .audit import scipy_from_matrix
     cube = ql.cube_rotations()
     ours, theirs = ql.from_matrix(cube), scipy_from_matrix(cube)
     return ([int(n) for n in np.flatnonzero((ours * theirs).sum(axis=-1) < 0)],)

@@ -9,7 +9,7 @@ quatlib.LiveFigure, drawn once and updated in place, in the same run. Times are 
 repetition in turn, and each ratio is the median of the per-repetition ratios ours/scipy, so
 both sides of a ratio always ran under the same conditions. Peak extra memory is what
 tracemalloc sees numpy allocate during one call, beyond the input. Errors are against
-40-digit references (quatlib.precision), up to sign, in units of eps, on random rotations and
+40-digit references (course.audit.errors), up to sign, in units of eps, on random rotations and
 on rotations within 1e-6 of a half-turn.
 """
 
@@ -27,8 +27,7 @@ import scipy
 from scipy.spatial.transform import Rotation
 
 import quatlib as ql
-from course import demo, plots
-from course import precision
+from course import audit, demo, plots
 
 SEED = 2026
 
@@ -49,23 +48,22 @@ MAX_EXTRA_MEMORY = 2                                               # × the inpu
 GOAL_N = 1_000_000                                                 # where the goals apply
 
 
-def quaternion(result):
-    """Scalar-first quaternions from either library (scipy's are scalar last)."""
-    if isinstance(result, Rotation):
-        return np.roll(result.as_quat(), 1, axis=-1)
-    return result
+SCALAR_FIRST = {"scipy from_matrix": audit.scipy_from_matrix,
+                "scipy assume_valid=True": lambda M: audit.scipy_from_matrix(M, assume_valid=True)}
+"""The scipy rows' quaternions for the errors, through the audit's adapter (scipy's are scalar
+last); their times and memory are of ``Rotation.from_matrix`` itself."""
 
 
 def random_rotations(rng, n):
     """(M, exact q): n rotations uniform over all rotations (normal 4-vectors, normalized)."""
-    q = precision.exact_quaternions(rng.standard_normal((n, 4)))
-    return precision.rounded_matrices(q), q
+    q = audit.exact_quaternions(rng.standard_normal((n, 4)))
+    return audit.rounded_matrices(q), q
 
 
 def near_half_turns(rng, n, within=1e-6):
     """(M, exact q): n rotations by π - δ, δ uniform in [0, within), about random axes."""
-    q = precision.exact_near_half_turns(rng.standard_normal((n, 3)), rng.uniform(0, within, n))
-    return precision.rounded_matrices(q), q
+    q = audit.exact_near_half_turns(rng.standard_normal((n, 3)), rng.uniform(0, within, n))
+    return audit.rounded_matrices(q), q
 
 
 def timings(M, reps):
@@ -92,8 +90,9 @@ def peak_extra_memory(f, M):
 
 
 def max_errors(cases):
-    """{name: (max error in eps) per case} for every method."""
-    return {name: [float(precision.errors_in_eps(quaternion(f(M)), q).max()) for M, q in cases]
+    """{name: (max error in eps) per case} for every method (infinity if it gave no answer)."""
+    return {name: [float(audit.errors(SCALAR_FIRST.get(name, f), M, q, stacks=True).max())
+                   for M, q in cases]
             for name, (f, _) in METHODS.items()}
 
 

@@ -26,7 +26,7 @@ def stacks():
     rng = np.random.default_rng(3)
     q = rng.standard_normal((N, 4))
     # Bit-for-bit against the reference needs float rotations near half-turns, not exact ones
-    # (tests/test_precision.py measures the accuracy against 40-digit references).
+    # (tests/test_audit.py measures the accuracy against 40-digit references).
     near = ql.from_axis_angle(rng.standard_normal((N, 3)), np.pi - rng.uniform(0, 1e-6, N))
     return {"random": ql.to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True)),
             "near half-turns": ql.to_matrix(near),

@@ -1,20 +1,23 @@
-"""quatlib.peers: every adapter in quatlib's convention, where each library fails on the 24 (as
-notebook 07 explains), and exercise 7.1's self-check. (What would give 7.1's answer away is in
-test_student_edition.py's GIVEAWAYS, with every other exercise's.)"""
+"""course.audit: every adapter in quatlib's convention, where each library fails on the 24 (as
+notebook 07 explains), the 40-digit references and the errors against them (notebooks 04 and 07,
+the benchmark's figures), and exercise 7.1's self-check. (What would give 7.1's answer away is
+in test_student_edition.py's GIVEAWAYS, with every other exercise's.)"""
 
 import re
 import subprocess
 import sys
 from pathlib import Path
 
+import mpmath
 import nbformat
 import numpy as np
 import pytest
+from numpy.testing import assert_array_equal
 
 import quatlib as ql
 from conftest import CUBE, EPS, IDS
 from course import audit as peers
-from course import checks, exercises, precision
+from course import checks, exercises
 
 ROOT = Path(__file__).resolve().parent.parent
 CONVERSIONS = peers.conversions()
@@ -140,9 +143,9 @@ def test_a_sign_is_never_a_failure(n):
 def test_the_audit_emits_no_warning(recwarn):
     """0/0 and roots of negatives happen inside the libraries; outcomes and errors silence them."""
     peers.outcomes(CUBE)
-    q_exact = precision.exact_near_half_turns([[1, 2, 3], [1, -1, 0]], 1e-11)
+    q_exact = peers.exact_near_half_turns([[1, 2, 3], [1, -1, 0]], 1e-11)
     for f in CONVERSIONS.values():
-        peers.errors(f, precision.rounded_matrices(q_exact), q_exact)
+        peers.errors(f, peers.rounded_matrices(q_exact), q_exact)
     assert not [w for w in recwarn if issubclass(w.category, (RuntimeWarning, UserWarning))]
 
 
@@ -178,7 +181,7 @@ def test_outcome_says_how_it_fails(f, expected):
 def test_a_raising_library_does_not_stop_the_audit():
     convs = {"raises": raises_value_error, "right": peers.quatlib_e23}
     assert peers.failures(CUBE, convs) == {"raises": list(range(24)), "right": []}
-    errors = peers.errors(raises_value_error, CUBE[:2], precision.exact_quaternions(
+    errors = peers.errors(raises_value_error, CUBE[:2], peers.exact_quaternions(
         ql.from_matrix(CUBE[:2])))
     assert np.isinf(errors).all()
     assert np.isfinite(peers.time_per_call(raises_value_error, CUBE[:2], number=1, repeat=1))
@@ -209,8 +212,8 @@ def test_errors_near_the_half_turn():
     """Pivoting stays near one eps; always q_s gives no answer once 4q_s² rounds to 0; Hughes
     drops the signs once np.isclose calls η zero (an error of order 1)."""
     rng = np.random.default_rng(3)
-    q_exact = precision.exact_near_half_turns(rng.standard_normal((6, 3)), 1e-10)
-    M = precision.rounded_matrices(q_exact)
+    q_exact = peers.exact_near_half_turns(rng.standard_normal((6, 3)), 1e-10)
+    M = peers.rounded_matrices(q_exact)
     assert peers.errors(peers.quatlib_e23, M, q_exact).max() <= 1.5
     assert np.isinf(peers.errors(peers.quatlib_always_q_s, M, q_exact)).any()
     assert peers.errors(CONVERSIONS["ahrs DCM.to_quaternion hughes"], M, q_exact).max() > 1e14
@@ -222,6 +225,122 @@ def test_hughes_returns_the_identity_for_small_rotations():
     for degrees, identity in [(0.3, True), (0.32, False)]:
         M = ql.to_matrix(ql.from_axis_angle([1, 2, 3], np.radians(degrees)))
         assert np.array_equal(hughes(M), [1, 0, 0, 0]) == identity
+
+
+# --- the 40-digit references, and from_matrix against them (the benchmark's figures) -------------
+
+N = 5000
+
+
+@pytest.fixture(scope="module")
+def cases():
+    rng = np.random.default_rng(7)
+    random = peers.exact_quaternions(rng.standard_normal((N, 4)))
+    near = peers.exact_near_half_turns(rng.standard_normal((N, 3)), rng.uniform(0, 1e-6, N))
+    return {name: (peers.rounded_matrices(q), q)
+            for name, q in [("random", random), ("near half-turns", near)]}
+
+
+@pytest.mark.parametrize("name", ["random", "near half-turns"])
+@pytest.mark.parametrize("options", [{}, {"check": False}, {"orthogonalize": True}], ids=str)
+def test_from_matrix_is_within_1_5_eps_of_the_exact_quaternion(cases, name, options):
+    M, q = cases[name]
+    f = lambda M: ql.from_matrix(M, **options)  # noqa: E731
+    assert peers.errors(f, M, q, stacks=True).max() <= 1.5
+
+
+def test_always_q_s_loses_digits_near_the_half_turn(cases):
+    """Forcing q_s = sin(δ/2) < 5e-7: errors of thousands of eps, and where δ² < eps,
+    4q_s² = 1 + m11 + m22 + m33 rounds to 0 and E-43 cannot divide at all."""
+    M, q = cases["near half-turns"]
+    zero = ql.pivot_terms(M)[:, 0] <= 0
+    assert 0 < zero.sum() < 100
+    with pytest.raises(ql.SingularityError) as info:
+        ql.from_matrix(M, pivot=0)
+    assert info.value.items == np.flatnonzero(zero).tolist()
+    assert peers.errors(peers.quatlib_always_q_s, M[~zero], q[~zero], stacks=True).max() > 1000
+
+
+def test_references_are_unit_to_40_digits(cases):
+    for _, q in cases.values():
+        with mpmath.workdps(peers.DIGITS):
+            norm2 = np.sum(q[:100] * q[:100], axis=-1)
+            assert max(abs(x - 1) for x in norm2) < mpmath.mpf(10) ** -38
+
+
+def test_near_half_turn_keeps_the_digits_of_a_tiny_delta():
+    """q_s = sin(δ/2) to full precision even for δ = 1e-12, where π - δ in float64 would not."""
+    q = peers.exact_near_half_turns([0, 0, 2], 1e-12)
+    with mpmath.workdps(peers.DIGITS):
+        assert abs(q[0] - mpmath.sin(mpmath.mpf(1e-12) / 2)) < mpmath.mpf(10) ** -50
+        assert q[1] == q[2] == 0 and abs(q[3] - mpmath.cos(mpmath.mpf(1e-12) / 2)) < 1e-39
+
+
+def test_matrices_are_rounded_once():
+    """The entries of R(q) are the correctly rounded exact ones: (1/3)-type values included."""
+    q = peers.exact_quaternions([1, 1, 1, 0])                   # q / √3
+    M = peers.rounded_matrices(q)
+    assert M[0, 0] == 1 / 3 and M[0, 1] == 2 / 3 and M[2, 2] == -1 / 3
+
+
+def test_errors_are_up_to_sign_and_in_eps():
+    q = peers.exact_quaternions([1, 0, 0, 0])
+    answers = np.array([[1 + 2 * EPS, 0, 0, 0], [-1, 0, 0, EPS]])
+    assert_array_equal(peers.errors(lambda M: answers, np.stack([np.eye(3)] * 2), q, stacks=True),
+                       [2, 1])
+    one_at_a_time = iter(answers)
+    assert_array_equal(peers.errors(lambda M: next(one_at_a_time), np.stack([np.eye(3)] * 2), q),
+                       [2, 1])
+
+
+@pytest.mark.parametrize("answer", [[np.nan, 1, 0, 0], [np.inf, 0, 0, 0], [1j, 1, 0, 0],
+                                    [1, 0, 0], "q"], ids=["NaN", "inf", "complex", "three", "str"])
+def test_no_answer_is_an_infinite_error(answer):
+    q = peers.exact_quaternions([0, 1, 0, 0])
+    assert peers.errors(lambda M: answer, np.diag([1.0, -1.0, -1.0]), q) == np.inf
+
+
+def test_bad_input_says_what_was_expected():
+    with pytest.raises(ValueError, match=r"expected a quaternion .* got shape \(3,\)"):
+        peers.exact_quaternions([1, 0, 0])
+    with pytest.raises(ValueError, match="expected an axis"):
+        peers.exact_near_half_turns([1, 0], 0.1)
+
+
+def test_peers_in_quatlib_order():
+    """scipy's and sympy's answers, scalar first; sympy's zero quaternion for a half-turn."""
+    M = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]])                 # Example ①
+    assert_array_equal(peers.scipy_from_matrix(M), [-0.5, 0.5, 0.5, 0.5])
+    assert_array_equal(peers.scipy_from_matrix(M, canonical=True), [0.5, -0.5, -0.5, -0.5])
+    assert_array_equal([peers.sympy_from_rotation_matrix(m) for m in [M, np.diag([1, -1, -1])]],
+                       [[0.5, -0.5, -0.5, -0.5], [0, 0, 0, 0]])
+
+
+def test_scipy_adapter_takes_a_stack():
+    """On a stack, the same answers as one matrix at a time (checks.py and keys.py use it so)."""
+    for canonical in (False, True):
+        one_by_one = [peers.scipy_from_matrix(M, canonical=canonical) for M in CUBE]
+        assert_array_equal(peers.scipy_from_matrix(CUBE, canonical=canonical), one_by_one)
+        stacked = peers.scipy_from_matrix(CUBE.reshape(4, 6, 3, 3), canonical=canonical)
+        assert_array_equal(stacked.reshape(24, 4), one_by_one)
+
+
+def test_a_complex_or_missing_answer_counts_as_no_answer():
+    """Near a half-turn 1 + m11 + m22 + m33 can round below 0: sympy's root is imaginary."""
+    rng = np.random.default_rng(8)
+    q = peers.exact_near_half_turns(rng.standard_normal((40, 3)), 1e-10)
+    M = peers.rounded_matrices(q)
+    answers = [peers.sympy_from_rotation_matrix(m) for m in M]
+    assert any(np.iscomplexobj(answer) for answer in answers)
+    imaginary = np.array([np.iscomplexobj(a) and (a.imag != 0).any() for a in answers])
+    assert 0 < imaginary.sum() < 40
+    errors = peers.errors(peers.sympy_from_rotation_matrix, M, q)
+    assert (np.isinf(errors) == imaginary).all()
+
+
+def test_errors_keep_the_leading_shape():
+    q = peers.exact_near_half_turns(np.ones((2, 3, 3)), 1e-3)
+    assert peers.errors(peers.quatlib_e23, peers.rounded_matrices(q), q).shape == (2, 3)
 
 
 # --- imports and versions -------------------------------------------------------------------------
