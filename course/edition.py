@@ -63,7 +63,7 @@ sympy), det and the axis images, plots of numbers you have, the self-checks of 0
 
 AFTER_DUE_LIBRARY = HOMEWORK_LIBRARY + (
     "quatlib/extraction.py", "quatlib/cube.py", "quatlib/opk.py", "quatlib/explanation.py",
-    "course/pictures.py", "course/audit.py", "course/precision.py",
+    "course/pictures.py", "course/audit.py", "course/references.py",
     "course/checks/after_due.py",
 )
 
@@ -104,7 +104,7 @@ RELEASES = {
         "- all of quatlib: `ql.from_matrix` (algorithm E.2.3), `ql.explain(M)` (its steps), "
         "`ql.cube_rotations()` (the 24), `ql.to_opk` and `ql.from_opk` (ω, φ, κ), and the "
         "homework's tools\n"
-        "- the library audit of notebooks 04 and 07: `course.audit`, `course.precision`\n"
+        "- the library audit of notebooks 04 and 07: `course.audit`\n"
         "- pictures of rotations: `course.pictures`; plots: `course.plots`\n"
         "- the self-checks: `check(...)`",
         worked_as_code=True),

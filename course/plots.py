@@ -108,7 +108,7 @@ def plot_errors(ax, deltas, errors, *, no_answer=1e17):
         The values of δ, in radians.
     errors : dict
         ``{name: errors}``, each of shape (n, axes): in eps, infinity where the method gave
-        no answer (as from `quatlib.precision.errors_of` or `quatlib.peers.errors`). The line
+        no answer (as from `course.audit.errors`). The line
         shows the largest finite error at each δ; a δ where some axis got no answer gets an ✗
         in the method's colour in a band from ``no_answer`` up (a row per method).
     no_answer : float

@@ -49,7 +49,7 @@ def check_sign_flips(flips):
     verdict = not_attempted(flips, "the list of matrix numbers n where scipy gives -q")
     if verdict:
         return verdict
-    from ..precision import scipy_from_matrix             # scipy only when this runs
+    from ..audit import scipy_from_matrix                 # scipy only when this runs
     cube = cube_rotations()
     flipped = (from_matrix(cube) * scipy_from_matrix(cube)).sum(axis=-1) < 0
     expected = [int(n) for n in np.flatnonzero(flipped)]
@@ -57,7 +57,7 @@ def check_sign_flips(flips):
                          "as quatlib there", "is flipped")
     if problem:
         return wrong(problem, "compare the signs of ql.from_matrix(cube) and "
-                               "precision.scipy_from_matrix(cube), row by row")
+                               "audit.scipy_from_matrix(cube), row by row")
     return correct(f"scipy returns -q on exactly these {len(expected)}, {_kinds(expected)}: "
                     "each a tie between q_s and a vector component, which scipy breaks the "
                     "other way")
