@@ -1,12 +1,12 @@
 """Build the handouts of HW1: pages to post and PDFs to print, all of which work offline.
 
-    python scripts/handouts.py [OUT] [--due TEXT]     (default: handouts/, next to notebooks/)
+    python -m course.handouts [OUT] [--due TEXT]     (default: handouts/, next to notebooks/)
 
 OUT gets
 
 - html/instructor/NN_name.html: every notebook as committed (solutions, outputs, figures,
   speaker notes), one standalone page each;
-- html/student/NN_name.html: every notebook of the student edition (scripts/student_edition.py),
+- html/student/NN_name.html: every notebook of the student edition (course.edition),
   as handed out: no solutions, no outputs, no speaker notes;
 - homework.pdf: the assignment as a student gets it (its due date, --due, or a line for it;
   the four questions, the notation,
@@ -27,6 +27,13 @@ embedded, each with its alt text (the output metadata that ql.show stores); a wi
 live demo's controls) cannot run in a static page and shows a note instead. Every request
 the browser makes while building is checked: anything but a local file fails the build.
 
+The markup is in files next to this module, in course/templates/ (`TEMPLATES`): the
+notebook pages' nbconvert template and style, the printed pages as Jinja templates with
+their style sheets, and what the browser is given (MathJax's configuration, the script that
+takes the typeset page). This module computes what fills them, from quatlib: E-42 and E-43
+by `quatlib.explanation.formula`, Example ① and matrix 18 by `ql.explain`, each exercise's
+answer by its declaration (`course.exercises`).
+
 It refuses an OUT that is, contains or lies inside notebooks/ or quatlib/, reads and validates
 every notebook before it writes anything, never writes to notebooks/, and writes each file
 atomically. It needs `chromium` on PATH (Debian: apt-get install chromium).
@@ -34,11 +41,11 @@ atomically. It needs `chromium` on PATH (Debian: apt-get install chromium).
 
 import base64
 import copy
-import html
 import os
 import re
 import shutil
 import tempfile
+from functools import cache
 from pathlib import Path
 
 import nbformat
@@ -46,10 +53,12 @@ import numpy as np
 import sympy as sp
 
 import quatlib as ql
-from quatlib.relations import COMPONENTS, FORMULAS
+from quatlib.explanation import formula
+from quatlib.relations import COMPONENTS
 
 from . import edition
 from .exercises import EXERCISES, exercises_of
+from .keys import degrees, number, quaternion
 from .notebooks import NOTEBOOKS, Parser, UsageError, read_notebook, refuse_overlap, run, write_atomic
 
 SIZES = {"": "A4", "-letter": "Letter"}
@@ -67,54 +76,30 @@ WIDGET_NOTE = ("<div class=\"widget-note\" role=\"note\"><strong>Interactive con
 LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                "--disable-component-update", "--disable-sync", "--no-first-run"]
 
+TEMPLATES = Path(__file__).parent / "templates"
+"""The handouts' templates, style sheets and scripts, filled and used by this module:
+handout.html.j2 (a notebook's page, nbconvert's lab template without its scripts) with
+notebook.css; page.html.j2 with print.css, and the printed pages that extend it
+(homework.html.j2, answer-key.html.j2, reference-card.html.j2 with card.css);
+mathjax-config.html and finish.js for the browser."""
+
+
+def template_text(name):
+    """A file of `TEMPLATES`, as text."""
+    return (TEMPLATES / name).read_text(encoding="utf-8")
+
+
 # --- notebooks to standalone pages ------------------------------------------------------
 
-TEMPLATE = r"""{%- extends 'lab/index.html.j2' -%}
-{%- block html_head_js -%}{%- endblock html_head_js -%}
-{%- block jupyter_widgets -%}{%- endblock jupyter_widgets -%}
-{%- block html_head_js_mathjax -%}{%- endblock html_head_js_mathjax -%}
-{%- block html_head_js_mermaidjs -%}{%- endblock html_head_js_mermaidjs -%}
-{%- block extra_css -%}<style type="text/css">{{ resources.handout_css }}</style>{%- endblock extra_css -%}
-{% block data_png scoped %}
-{%- set alt = output | get_metadata('alt', 'image/png') -%}
-{%- if alt -%}
-{{ super() | replace('<img ', '<img alt="' ~ (alt | escape_html) ~ '" ', 1) }}
-{%- else -%}
-{{ super() }}
-{%- endif -%}
-{% endblock data_png %}
-{% block markdowncell scoped %}
-{%- if 'notes' in cell.metadata.get('tags', []) -%}
-<aside class="speaker-notes" aria-label="Speaker notes">
-<p class="speaker-notes-label">Speaker notes</p>
-{{ super() }}
-</aside>
-{%- else -%}
-{{ super() }}
-{%- endif -%}
-{% endblock markdowncell %}
-"""
-"""nbconvert's lab template without its scripts (require.js, the widget manager, MathJax and
-mermaid, all from CDNs), with each figure's alt text from its output metadata (the template
-ignores it) and speaker notes set apart."""
-
-NOTEBOOK_CSS = """
-main { max-width: 60rem; margin: 0 auto; }
-aside.speaker-notes { margin: 0.6em 0 0.6em 1.5em; padding: 0.3em 1em; background: #fff7d6;
-  border-left: 4px solid #d9a400; font-size: 95%; }
-.speaker-notes-label { font-weight: bold; font-variant: small-caps; color: #7a5c00; margin: 0; }
-.celltag_solution { border-left: 4px solid #3c9a5f; }
-.widget-note { padding: 0.5em 1em; border: 1px dashed #888; background: #f4f4f4; }
-@media print { aside.speaker-notes { break-inside: avoid; } }
-"""
-
-
 def _exporter():
-    from jinja2 import DictLoader
+    """nbconvert's HTML exporter with handout.html.j2: the lab template without its scripts
+    (require.js, the widget manager, MathJax and mermaid, all from CDNs), each figure with the
+    alt text of its output metadata (the lab template ignores it), speaker notes set apart."""
+    from jinja2 import FileSystemLoader
     from nbconvert import HTMLExporter
 
     exporter = HTMLExporter(template_name="lab", embed_images=True,
-                            extra_loaders=[DictLoader({"handout.html.j2": TEMPLATE})])
+                            extra_loaders=[FileSystemLoader(TEMPLATES)])
     exporter.template_file = "handout.html.j2"
     return exporter
 
@@ -135,96 +120,42 @@ def notebook_page(exporter, nb, title):
     """The page of one notebook, its math still TeX (typeset later in the browser)."""
     nb = static_notebook(nb)
     nb.metadata["title"] = title
-    body, _ = exporter.from_notebook_node(nb, resources={"handout_css": NOTEBOOK_CSS})
+    body, _ = exporter.from_notebook_node(nb)
     return body
 
 
 # --- the printed handouts ---------------------------------------------------------------
 
-PRINT_CSS = """
-@page { margin: 15mm 16mm; }
-html { font-family: "DejaVu Serif", "Liberation Serif", serif; font-size: 10.5pt; line-height: 1.4;
-  color: #000; background: #fff; }
-body { margin: 0 auto; max-width: 46rem; }
-h1 { font-size: 1.6em; margin: 0 0 0.2em; }
-h2 { font-size: 1.25em; margin: 1.2em 0 0.4em; border-bottom: 1px solid #999; break-after: avoid; }
-h3 { font-size: 1.05em; margin: 1em 0 0.3em; break-after: avoid; }
-h4 { font-size: 1em; margin: 0.8em 0 0.2em; break-after: avoid; }
-p, li { orphans: 3; widows: 3; }
-.sub { color: #333; margin-top: 0; }
-code, pre { font-family: "DejaVu Sans Mono", "Liberation Mono", monospace; font-size: 0.88em; }
-pre { background: #f3f3f3; padding: 0.4em 0.6em; white-space: pre-wrap; break-inside: avoid; }
-table { border-collapse: collapse; width: 100%; font-size: 0.86em; }
-th, td { border: 1px solid #aaa; padding: 0.15em 0.35em; text-align: left; vertical-align: top; }
-thead { display: table-header-group; }
-tr { break-inside: avoid; }
-.exercise { break-inside: avoid-page; }
-.answer-in { font-size: 0.92em; }
-.note { border: 1px solid #999; padding: 0.4em 0.8em; background: #f6f6f6; }
-.nowrap { white-space: nowrap; }
-.math-display { overflow-x: auto; }
-a.anchor-link { display: none; }
-table.cube { font-size: 0.74em; }
-td.matrix { font-family: "DejaVu Sans Mono", monospace; white-space: nowrap; line-height: 1.15; }
-h3 small { font-weight: normal; color: #444; }
-"""
+@cache
+def _pages():
+    """The Jinja environment of the printed pages: `TEMPLATES`, HTML autoescaped, and the
+    filters the templates write with (markdown, and number, quaternion and degrees as the
+    answer keys write them)."""
+    from jinja2 import Environment, FileSystemLoader, StrictUndefined
+    from markupsafe import Markup
 
-CARD_CSS = """
-@page { margin: 8mm 9mm; }
-html { font-size: 9pt; line-height: 1.25; }
-body { max-width: none; }
-h1 { font-size: 1.45em; }
-h2 { font-size: 1.08em; margin: 0.5em 0 0.2em; }
-.columns { column-count: 2; column-gap: 6mm; }
-.columns > section { break-inside: avoid; }
-table { font-size: 0.95em; }
-th, td { padding: 0.05em 0.3em; }
-p { margin: 0.25em 0; }
-ul { margin: 0.2em 0; padding-left: 1.2em; }
-"""
+    env = Environment(loader=FileSystemLoader(TEMPLATES), autoescape=True,
+                      undefined=StrictUndefined, keep_trailing_newline=True)
+    env.filters.update(markdown=lambda text: Markup(markdown(text)), number=number,
+                       quaternion=quaternion, degrees=degrees)
+    return env
 
 
-def page(title, body, extra_css=""):
-    """A printed handout's page: PRINT_CSS, then ``extra_css``; its math still TeX."""
-    return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
-            f'<meta name="viewport" content="width=device-width, initial-scale=1">\n'
-            f'<title>{html.escape(title)}</title>\n<style>{PRINT_CSS}{extra_css}</style>\n'
-            f'</head>\n<body>\n<main>\n{body}\n</main>\n</body>\n</html>\n')
+def render(template, **facts):
+    """A printed page: ``template`` of `TEMPLATES` filled with ``facts``; its math still TeX."""
+    return _pages().get_template(template).render(**facts)
+
+
+def page(title, body):
+    """A printed page of ``body`` (HTML) under print.css: what the printed handouts extend."""
+    from markupsafe import Markup
+    return render("page.html.j2", title=title, body=Markup(body))
 
 
 def markdown(text):
     """Markdown (a notebook cell's, or the student README) to HTML, math kept for MathJax."""
     from nbconvert.filters.markdown_mistune import markdown2html_mistune
     return markdown2html_mistune(text)
-
-
-def esc(text):
-    return html.escape(str(text), quote=True)
-
-
-def number(x):
-    """An exact number as the handouts write it: 1/2, −√2/2, 0."""
-    return sp.sstr(sp.nsimplify(x)).replace("sqrt(2)", "√2").replace("sqrt(3)", "√3") \
-        .replace("-", "−")
-
-
-def quaternion(q):
-    return "(" + ", ".join(number(x) for x in q) + ")"
-
-
-def _term(coefficient, entry, first):
-    sign = "-" if coefficient < 0 else ("" if first else "+")
-    body = "1" if entry is None else f"m_{{{entry[0] + 1}{entry[1] + 1}}}"
-    return f"{sign} {body}".strip() if first else f" {sign} {body}"
-
-
-def formula_tex(p, r):
-    """E-42 (p == r) or E-43 as written: ``m_{32} - m_{23} = 4q_s q_i``, in TeX."""
-    terms = FORMULAS[p][r]
-    left = "".join(_term(c, e, n == 0) for n, (c, e) in enumerate(terms))
-    a, b = COMPONENTS[p], COMPONENTS[r]
-    right = f"4{a}^2" if p == r else f"4{a} {b}"
-    return f"{left} = {right}"
 
 
 def e39_tex():
@@ -250,37 +181,36 @@ def e39_tex():
     return r"R(q) = \begin{bmatrix} " + r" \\ ".join(rows) + r" \end{bmatrix}"
 
 
-def e42_tex():
-    return r"\begin{aligned} " + r" \\ ".join(
-        formula_tex(p, p).replace(" = ", " &= ", 1) for p in range(4)) + r" \end{aligned}"
-
-
 E43_ORDER = ((0, 1), (0, 2), (0, 3), (1, 2), (2, 3), (1, 3))
 """The six relations of E-43 in the textbook's order (differences, then sums)."""
 
 
-def e43_tex():
+def aligned(pairs):
+    """The E-42/E-43 relations ``K[p][r]`` for ``(p, r)`` in ``pairs``, aligned at "=", in TeX."""
     return r"\begin{aligned} " + r" \\ ".join(
-        formula_tex(p, r).replace(" = ", " &= ", 1) for p, r in E43_ORDER) + r" \end{aligned}"
+        formula(p, r).replace(" = ", " &= ", 1) for p, r in pairs) + r" \end{aligned}"
 
 
-def pivot_table():
-    """Which three E-43 relations go with each pivot: an HTML table."""
-    rows = []
-    for p, c in enumerate(COMPONENTS):
-        relations = "; ".join(f"${formula_tex(min(p, r), max(p, r))}$" for r in range(4) if r != p)
-        rows.append(f"<tr><td>${c}$</td><td>{relations}</td></tr>")
-    return ("<table><thead><tr><th>pivot</th>"
-            "<th>the three E-43 relations that give the others</th></tr></thead><tbody>"
-            + "".join(rows) + "</tbody></table>")
+def e42_tex():
+    return aligned((p, p) for p in range(4))
+
+
+def e43_tex():
+    return aligned(E43_ORDER)
+
+
+def pivot_relations():
+    """For each pivot, the three E-43 relations that contain it: ``[(q_s, [TeX, ...]), ...]``."""
+    return [(c, [formula(min(p, r), max(p, r)) for r in range(4) if r != p])
+            for p, c in enumerate(COMPONENTS)]
 
 
 def student_readme(readme):
-    """The student edition's README, without its title, headings one level down."""
+    """The student edition's README (markdown), without its title, headings one level down."""
     lines = readme.splitlines()
     if lines and lines[0].startswith("# "):
         lines = lines[1:]
-    return markdown("\n".join("##" + line if line.startswith("## ") else line for line in lines))
+    return "\n".join("##" + line if line.startswith("## ") else line for line in lines)
 
 
 def exercise_cells(nb, e):
@@ -302,73 +232,25 @@ def exercise_cells(nb, e):
 
 
 def homework_page(students, readme, due=None):
-    """The assignment, as a student gets it: no answer."""
-    M = [[0, 1, 0], [0, 0, 1], [1, 0, 0]]
-    example = ql.explain(M)
-    parts = [
-        "<h1>HW1: Looking for quaternion singularities</h1>",
-        '<p class="sub">Unit quaternions from rotation matrices, algorithm E.2.3 (Horn, 1987), '
-        "after the Manual of Photogrammetry, Appendix E</p>",
-        f'<p class="due"><strong>Due:</strong> {esc(due) if due else "_" * 30}</p>',
-        "<h2>The homework</h2>",
-        "<p>The 24 rotation matrices $M$ that send the axes $X, Y, Z$ onto $\\pm$ axes "
-        "(the rotations of a cube):</p>",
-        "<ol>",
-        "<li>Find the 24 $M$'s by inspection.</li>",
-        "<li>Confirm $M M^\\mathsf{T} = I$.</li>",
-        "<li>Extract $q_s, q_i, q_j, q_k$ by algorithm E.2.3.</li>",
-        "<li>Do any of the 24 cases fail?</li>",
-        "</ol>",
-        "<p>The notebooks of the pack work these steps one exercise at a time; each exercise "
-        "has a self-check that says whether your answer is right, never what it is.</p>",
-        "<h2>Notation</h2>",
-        "<ul>",
-        "<li>$M$ acts on column vectors: "
-        "$\\begin{bmatrix} X' \\\\ Y' \\\\ Z' \\end{bmatrix} = M \\begin{bmatrix} X \\\\ Y \\\\ Z"
-        " \\end{bmatrix}$ (active); its columns are where $X$, $Y$, $Z$ go. "
-        "$m_{rc}$ is the entry in row $r$, column $c$ (from 1).</li>",
-        "<li>A quaternion is written scalar first, $q = (q_s, q_i, q_j, q_k) = q_s + q_i i + "
-        "q_j j + q_k k$; a rotation is a unit quaternion, "
-        "$q_s^2 + q_i^2 + q_j^2 + q_k^2 = 1$, and $q$ and $-q$ are the same rotation.</li>",
-        "<li>A positive angle turns counterclockwise looking down the axis (right-hand rule).</li>",
-        "</ul>",
-        "<p>The rotation matrix of $q$ (E-39):</p>",
-        f'<div class="math-display">$${e39_tex()}$$</div>',
-        "<p>Its diagonal gives four terms (E-42), the pairs of entries across the diagonal six "
-        "relations (E-43):</p>",
-        f'<div class="math-display">$${e42_tex()} \\qquad {e43_tex()}$$</div>',
-        "<p><strong>Algorithm E.2.3.</strong> Compute the four E-42 terms; take the component "
-        "of the largest (on a tie, the first of $q_s, q_i, q_j, q_k$) as the pivot, its "
-        "positive root; then the three E-43 relations that contain the pivot give the other "
-        "three components.</p>",
-        "<h2>Example ①, worked as the homework does</h2>",
-        f'<div class="math-display">{example._repr_latex_()}</div>',
-        f"<p>So Example ① has q = {esc(quaternion(example.q))}.</p>",
-        "<h2>The exercises</h2>",
-        "<p>As each notebook states them; “above” is in the notebook, which shows what the "
-        "exercise refers to. Work them there, in order.</p>",
-    ]
+    """The assignment, as a student gets it: no answer. Example ① is worked by `ql.explain`."""
+    notebooks = []
     for name, nb in students.items():
-        title = notebook_title(nb, name)
-        parts.append(f"<h3>{esc(title)} <small>(notebooks/{esc(name)})</small></h3>")
+        stated = []
         for e in exercises_of(name):
-            parts.append('<div class="exercise">')
+            cells = []
             for kind, source in exercise_cells(nb, e):
                 if kind == "markdown":
-                    parts.append(markdown(source.replace("### Exercise", "#### Exercise", 1)))
+                    cells.append(dict(kind="markdown",
+                                      source=source.replace("### Exercise", "#### Exercise", 1)))
                 elif source.startswith(tuple(f"{a} = None" for a in e.answers)):
-                    parts.append(f'<p class="answer-in">Your answer goes in: </p>'
-                                 f"<pre><code>{esc(source)}</code></pre>")
+                    cells.append(dict(kind="answer", source=source))
                 else:
-                    parts.append(f"<pre><code>{esc(source)}</code></pre>")
-            parts.append(f'<p class="answer-in">Check it: <code>ql.check("{e.id}", '
-                         f'{esc(", ".join(e.answers))})</code></p></div>')
-    parts += ["<h2>Open the pack, and hand it in</h2>",
-              "<p>The pack is the folder you were given: <code>notebooks/</code>, "
-              "<code>quatlib/</code> (the small library the notebooks use), "
-              "<code>environment.txt</code> and a README, which says what follows.</p>",
-              student_readme(readme)]
-    return page("HW1: Looking for quaternion singularities", "\n".join(parts))
+                    cells.append(dict(kind="code", source=source))
+            stated.append(dict(id=e.id, answers=e.answers, cells=cells))
+        notebooks.append(dict(name=name, title=notebook_title(nb, name), exercises=stated))
+    return render("homework.html.j2", due=due, e39=e39_tex(), e42=e42_tex(), e43=e43_tex(),
+                  example=ql.explain([[0, 1, 0], [0, 0, 1], [1, 0, 0]]), notebooks=notebooks,
+                  readme=student_readme(readme))
 
 
 def notebook_title(nb, name):
@@ -406,170 +288,45 @@ def cube_facts():
     return facts
 
 
-def matrix_html(M):
-    """M's rows, one a line, entries right-aligned: ``&nbsp;0 -1&nbsp;0``."""
-    return "<br>".join("&nbsp;".join(f"{int(x):d}".rjust(2).replace(" ", "&nbsp;") for x in row)
-                       for row in M)
-
-
-def names_of(ns, facts):
-    return "; ".join(f"{n}: {facts[n]['name']}" for n in ns)
-
-
-def degrees(x):
-    x = round(float(x), 9) + 0.0
-    return f"{x:g}°".replace("-", "−")
-
-
-def answer_html(e, answer, facts):
-    """One exercise's answer, as the key writes it."""
-    [value] = answer
-    if e.id == "1.1":
-        return (f"<p>$K_{{00}} + K_{{11}} + K_{{22}} + K_{{33}} = {sp.latex(value)}$, which "
-                f"sympy expands to <strong>{esc(sp.expand(value))}</strong>.</p>")
-    if e.id == "2.1":
-        return (f"<p>The {len(value)} matrices of the table above (<code>ql.cube_rotations()"
-                "</code>), in any order.</p>")
-    if e.id == "2.2":
-        identity = all((P == np.eye(3, dtype=int)).all() for P in value)
-        return (f"<p>M Mᵀ = I for each of the {len(value)}: "
-                f"{'every product is exactly the identity' if identity else 'NOT ALL I'}.</p>")
-    if e.id == "3.1":
-        M = ql.cube_rotations()[18]
-        return (f"<p>q18 = <strong>{esc(quaternion(ql.explain(M).q))}</strong>, by these "
-                f"steps:</p><div class=\"math-display\">{ql.explain(M)._repr_latex_()}</div>")
-    if e.id == "3.2":
-        groups = [f"{c}: {', '.join(str(n) for n in range(24) if value[n] == p)}"
-                  for p, c in enumerate(COMPONENTS)]
-        return "<p>" + "<br>".join(esc(g) for g in groups) + "</p>"
-    if e.id == "3.3":
-        rows = [f"{n}: ({', '.join(f'{s:+d}' for s in signs)})" for n, signs in value.items()]
-        return "<p>" + "<br>".join(esc(r) for r in rows) + "</p>"
-    if e.id == "3.4":
-        return "<p>The q column of the table above, in <code>cube</code>'s order.</p>"
-    if e.id == "6.2":
-        return "<p>" + " and ".join(
-            esc("(ω, φ, κ) = (" + ", ".join(degrees(a) for a in t) + ")") for t in value) + "</p>"
-    return f"<p>{esc(', '.join(map(str, value)))} ({esc(names_of(value, facts))})</p>"
+def matrix_rows(M):
+    """M's rows as text, entries right-aligned (``" 0 -1  0"``), the spaces no-break ones."""
+    return [" ".join(f"{int(x):2d}" for x in row).replace(" ", "\xa0") for row in M]
 
 
 def answer_key_page(students, facts):
-    rows = []
-    for f in facts:
-        tied = {1: "—", 4: "all four"}.get(len(f["tied"]), ", ".join(f["tied"]))
-        opk = ("locked" if f["opk"] is None else
-               "(" + ", ".join(degrees(a) for a in f["opk"]) + ")")
-        rows.append(
-            f"<tr><td>{f['n']}</td><td class=\"nowrap\">{esc(f['name'])}</td>"
-            f"<td class=\"matrix\">{matrix_html(f['M'])}</td>"
-            f"<td class=\"nowrap\">{esc(', '.join(number(t) for t in f['terms']))}</td>"
-            f"<td>{esc(f['pivot'])}</td><td>{esc(tied)}</td>"
-            f"<td class=\"nowrap\">{esc(quaternion(f['q']))}</td>"
-            f"<td>{'fails' if f['fails'] else 'ok'}</td><td class=\"nowrap\">{esc(opk)}</td></tr>")
-    fails = [f["n"] for f in facts if f["fails"]]
-    locked = [f["n"] for f in facts if f["opk"] is None]
-    parts = [
-        "<h1>HW1 answer key</h1>",
-        '<p class="sub">For the instructor. Every number here is computed by quatlib when the '
-        "handouts are built.</p>",
-        "<h2>The 24 matrices</h2>",
-        "<p>M (its rows); the E-42 terms 4q_s², 4q_i², 4q_j², 4q_k²; the pivot algorithm E.2.3 "
-        "takes (largest term, ties to the first) and the components tied for the largest; q "
-        "with its pivot positive; whether dividing always by q_s fails (4q_s² = 0); and "
-        "(ω, φ, κ) of the photogrammetric M = M_κ M_φ M_ω, or “locked” where cos φ = 0.</p>",
-        "<table class=\"cube\"><thead><tr><th>n</th><th>name</th><th>M</th><th>E-42 terms</th>"
-        "<th>pivot</th><th>tied</th><th>q = (q_s, q_i, q_j, q_k)</th><th>always q_s</th>"
-        "<th>(ω, φ, κ)</th></tr></thead><tbody>" + "".join(rows) + "</tbody></table>",
-        f"<p><strong>Always dividing by q_s fails on {len(fails)}:</strong> "
-        f"{esc(names_of(fails, facts))}.</p>",
-        f"<p><strong>Gimbal-locked in ω-φ-κ ({len(locked)}):</strong> "
-        f"{esc(names_of(locked, facts))}.</p>",
-        "<h2>The exercises</h2>",
-    ]
+    """The instructor's key: the 24 with their facts, and each exercise's answer (`Exercise.key`)
+    as `Exercise.shown` writes it, with what its self-check says of it. A check that does not
+    accept its own key stops the build."""
+    from markupsafe import Markup
+    answered = []
     for e in EXERCISES:
-        nb = students[e.notebook]
-        heading = exercise_cells(nb, e)[0][1].splitlines()[0].lstrip("#").strip()
-        answer = e.answer()
+        heading = exercise_cells(students[e.notebook], e)[0][1].splitlines()[0].lstrip("#").strip()
+        answer = e.key()
         verdict = e.check(*answer)
         if not verdict.ok:
             raise RuntimeError(f"exercise {e.id}: its check does not accept its own answer: "
                                f"{verdict.message}")
-        parts += ['<div class="exercise">', markdown("#### " + heading),
-                  answer_html(e, answer, facts),
-                  f"<p>The self-check says: <em>{esc(verdict.message)}</em></p></div>"]
-    return page("HW1 answer key", "\n".join(parts))
+        answered.append(dict(heading=heading, shown=Markup(e.shown(*answer)),
+                             verdict=verdict.message))
+    return render("answer-key.html.j2", facts=[dict(f, rows=matrix_rows(f["M"])) for f in facts],
+                  fails=[f["n"] for f in facts if f["fails"]],
+                  locked=[f["n"] for f in facts if f["opk"] is None], exercises=answered)
 
 
 def reference_card_page(facts):
-    rows = "".join(f"<tr><td>{f['n']}</td><td class=\"nowrap\">{esc(f['name'])}</td>"
-                   f"<td class=\"nowrap\">{esc(quaternion(f['q']))}</td></tr>" for f in facts)
-    body = f"""
-<h1>HW1 reference card: unit quaternions from rotation matrices</h1>
-<p class="sub">Algorithm E.2.3 (Horn, 1987), after the Manual of Photogrammetry, Appendix E.
-Hand this card out after HW1 is due: it states the method and the 24 quaternions.</p>
-<section><h2>E-39: the rotation matrix of a unit quaternion</h2>
-<div class="math-display">$${e39_tex()}$$</div></section>
-<div class="columns">
-<section><h2>E-42: the four diagonal terms</h2>
-<div class="math-display">$${e42_tex()}$$</div></section>
-<section><h2>E-43: the six relations</h2>
-<div class="math-display">$${e43_tex()}$$</div></section>
-<section><h2>Algorithm E.2.3</h2>
-<p>1. Compute the four E-42 terms. 2. The pivot is the component of the largest;
-<strong>tie rule</strong>: on a tie, the first of $q_s, q_i, q_j, q_k$.
-3. $q_p = \\sqrt{{4q_p^2}} / 2$, the positive root ($q$ and $-q$ are the same rotation).
-4. The three E-43 relations that contain $q_p$ give the rest, each divided by $4q_p$:</p>
-{pivot_table()}
-<p>The largest term is never 0, so the pivot never divides by zero; dividing always by
-$q_s$ does, where $4q_s^2 = 0$.</p></section>
-<section><h2>Conventions</h2>
-<ul><li><strong>Scalar first</strong>: $q = (q_s, q_i, q_j, q_k)$.</li>
-<li><strong>Active</strong>, on column vectors: $v' = M v$, the same as $q v q^*$; the columns
-of $M$ are the images of $X, Y, Z$; $m_{{32}} = 2(q_j q_k + q_s q_i)$.</li>
-<li>$m_{{rc}}$: row $r$, column $c$, from 1. A positive angle turns counterclockwise
-looking down the axis.</li></ul></section>
-<section><h2>The 24 rotations of the cube, and their q</h2>
-<table><thead><tr><th>n</th><th>rotation</th><th>q = (q_s, q_i, q_j, q_k)</th></tr></thead>
-<tbody>{rows}</tbody></table></section>
-</div>
-"""
-    return page("HW1 reference card", body, CARD_CSS)
+    """One page: the method (E-39, E-42, E-43, the pivots, the tie rule, the conventions) and
+    the 24 with their q."""
+    return render("reference-card.html.j2", e39=e39_tex(), e42=e42_tex(), e43=e43_tex(),
+                  pivots=pivot_relations(), facts=facts)
 
 
 # --- the browser: typesetting and printing ----------------------------------------------
 
-MATHJAX_CONFIG = r"""<script type="text/x-mathjax-config">
-window.__texErrors = [];
-MathJax.Hub.Config({
-  jax: ["input/TeX", "output/HTML-CSS"],
-  extensions: ["tex2jax.js", "AssistiveMML.js"],
-  TeX: { extensions: ["AMSmath.js", "AMSsymbols.js"] },
-  tex2jax: { inlineMath: [["$", "$"], ["\\(", "\\)"]], displayMath: [["$$", "$$"], ["\\[", "\\]"]],
-             processEscapes: true, processEnvironments: true },
-  "HTML-CSS": { availableFonts: [], preferredFont: null, webFont: "STIX-Web", imageFont: null,
-                EqnChunk: 100000, EqnChunkFactor: 1, EqnChunkDelay: 0 },
-  "fast-preview": { disabled: true },
-  menuSettings: { renderer: "HTML-CSS", CHTMLpreview: false },
-  messageStyle: "none", showMathMenu: false, showProcessingMessages: false
-});
-MathJax.Hub.Register.MessageHook("TeX Jax - parse error", function (m) {
-  window.__texErrors.push(String(m[1])); });
-MathJax.Hub.Register.MessageHook("Math Processing Error", function (m) {
-  window.__texErrors.push(String(m[2] && m[2].message || m[2])); });
-MathJax.Hub.Register.StartupHook("End", function () { window.__typeset = true; });
-</script>
-"""
+MATHJAX_CONFIG = template_text("mathjax-config.html")
 """MathJax 2.7 as jupyter-server-mathjax ships it: its one combined configuration, HTML-CSS
 output with the STIX-Web fonts (the only ones it has), assistive MathML for screen readers."""
 
-FINISH = """() => {
-  for (const s of document.querySelectorAll('script')) s.remove();
-  for (const id of ['MathJax_Message', 'MathJax_Hidden', 'MathJax_SVG_Hidden', 'MathJax_Font_Test'])
-    { const e = document.getElementById(id); if (e) e.remove(); }
-  for (const e of document.querySelectorAll('div[style*="visibility: hidden"]'))
-    if (!e.closest('main')) e.remove();
-  return '<!DOCTYPE html>\\n' + document.documentElement.outerHTML + '\\n';
-}"""
+FINISH = template_text("finish.js").strip()
 """Drop every script (MathJax's source TeX too) and MathJax's hidden helpers: what is left is
 the typeset page."""
 

@@ -1,4 +1,4 @@
-"""The handouts (scripts/handouts.py): every page works offline, every PDF has its pages and
+"""The handouts (python -m course.handouts): every page works offline, every PDF has its pages and
 its facts, the homework and the student pages state no answer, and building touches no
 notebook.
 
@@ -55,7 +55,7 @@ def built(tmp_path_factory):
     need_chromium()
     out = tmp_path_factory.mktemp("handouts") / "handouts"
     before = snapshot()
-    result = subprocess.run([sys.executable, "scripts/handouts.py", str(out), "--due", DUE],
+    result = subprocess.run([sys.executable, "-m", "course.handouts", str(out), "--due", DUE],
                             cwd=ROOT,
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
@@ -250,11 +250,11 @@ def test_the_homework_asks_and_does_not_answer(pdfs, built):
             assert squeeze(question) in text, question
         for e in exercises.EXERCISES:
             assert squeeze(f'Exercise {e.id}:') in text and squeeze(
-                f'checks.check("{e.id}", {", ".join(e.answers)})') in text, e.id
+                f'check("{e.id}", {", ".join(e.answers)})') in text, e.id
 
 
 def answer_texts(e):
-    """What the answer key must say for exercise ``e``, from its answer (Exercise.answer)."""
+    """What the answer key must say for exercise ``e``, from its answer (Exercise.key)."""
     [value] = e.key()
     names = ql.cube_names()
     if e.id == "1.1":
