@@ -246,7 +246,7 @@ def homework_page(students, readme, due=None):
                     cells.append(dict(kind="answer", source=source))
                 else:
                     cells.append(dict(kind="code", source=source))
-            stated.append(dict(id=e.id, answers=e.answers, cells=cells))
+            stated.append(dict(id=e.id, answers=e.answers, call=e.call, cells=cells))
         notebooks.append(dict(name=name, title=notebook_title(nb, name), exercises=stated))
     return render("homework.html.j2", due=due, e39=e39_tex(), e42=e42_tex(), e43=e43_tex(),
                   example=ql.explain([[0, 1, 0], [0, 0, 1], [1, 0, 0]]), notebooks=notebooks,
@@ -293,16 +293,17 @@ def matrix_rows(M):
     return [" ".join(f"{int(x):2d}" for x in row).replace(" ", "\xa0") for row in M]
 
 
-def answer_key_page(students, facts):
+def answer_key_page(notebooks, facts):
     """The instructor's key: the 24 with their facts, and each exercise's answer (`Exercise.key`)
     as `Exercise.shown` writes it, with what its self-check says of it. A check that does not
     accept its own key stops the build."""
     from markupsafe import Markup
     answered = []
+    cube = ql.cube_rotations()                  # what the key's answers are on: quatlib's order
     for e in EXERCISES:
-        heading = exercise_cells(students[e.notebook], e)[0][1].splitlines()[0].lstrip("#").strip()
+        heading = exercise_cells(notebooks[e.notebook], e)[0][1].splitlines()[0].lstrip("#").strip()
         answer = e.key()
-        verdict = e.check(*answer)
+        verdict = e.check(*answer, *[cube for _ in e.given])
         if not verdict.ok:
             raise RuntimeError(f"exercise {e.id}: its check does not accept its own answer: "
                                f"{verdict.message}")
@@ -484,7 +485,7 @@ def build(out, due=None):
             readme = (tmp / "student" / "README.md").read_text(encoding="utf-8")
             facts = cube_facts()
             printed = {"homework": lambda: homework_page(students, readme, due),
-                       "answer-key": lambda: answer_key_page(students, facts),
+                       "answer-key": lambda: answer_key_page(instructor, facts),
                        "reference-card": lambda: reference_card_page(facts)}
             for name, make in printed.items():
                 target = f"html/{name}.html"

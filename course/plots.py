@@ -1,5 +1,5 @@
 """Plot helpers for numbers you have: each draws on the matplotlib ``ax`` it is given and
-returns it (figures of rotation matrices, which compute from M, are in `course.pictures`).
+returns it (figures computed from rotation matrices are elsewhere).
 
 They change no global state (no pyplot, no rcParams); make the figure yourself,
 e.g. ``fig, ax = plt.subplots(layout="constrained")``, and end the cell with
@@ -32,7 +32,7 @@ def small_title(ax, title):
 def style_pivot_bars(bars, terms):
     """Style the four bars of the E-42 ``terms`` of one rotation: the pivot's solid with a
     black edge, those that tie with it but lose the tie (ties go to the first) hatched, the
-    rest pale. Bars already styled are restyled (the live demo of notebook 05 reuses them)."""
+    rest pale. Bars already styled are restyled (the live demo reuses them)."""
     terms = np.asarray(terms, dtype=float)
     p = int(np.flatnonzero(terms == terms.max())[0])        # the largest; ties: the first
     for r, bar in enumerate(bars):
@@ -108,7 +108,7 @@ def plot_errors(ax, deltas, errors, *, no_answer=1e17):
         The values of δ, in radians.
     errors : dict
         ``{name: errors}``, each of shape (n, axes): in eps, infinity where the method gave
-        no answer (as from `course.audit.errors`). The line
+        no answer. The line
         shows the largest finite error at each δ; a δ where some axis got no answer gets an ✗
         in the method's colour in a band from ``no_answer`` up (a row per method).
     no_answer : float
@@ -156,7 +156,7 @@ def plot_opk_errors(ax, offsets, errors, *, locked=None):
     errors : dict of str to array_like, shape (n,)
         Label -> error in radians (NaN: not drawn). Drawn in degrees, log-log.
     locked : array_like of bool, shape (n,), optional
-        Where `quatlib.to_opk` finds the item locked: that part is shaded.
+        Where the angles are gimbal-locked: that part is shaded.
     """
     offsets = np.asarray(offsets, dtype=float)
     if offsets.ndim != 1 or not (offsets > 0).all():

@@ -192,7 +192,7 @@ def test_the_release_speaks_of_itself_only(releases, release):
         names |= {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
         names |= {t.id for n in ast.walk(tree) if isinstance(n, ast.Assign) for t in n.targets
                   if isinstance(t, ast.Name)}
-        names.add(path.stem)
+        names.add(path.stem if path.stem != "__init__" else path.parent.name)
     problems = []
     for path, where, text in release_texts(folder):
         for notebook in re.findall(r"\b(\d\d)_\w+\.ipynb", text) + re.findall(
@@ -253,6 +253,12 @@ def e23(M):
 """
 
 
+AS_INSTALLED = ("import sys; sys.meta_path[:] = [f for f in sys.meta_path "
+                "if '__editable__' not in getattr(f, '__module__', '')]\n")
+"""Run first in a fresh Python: the instructor's editable install of the pack would find the
+modules a release lacks; a student's install of the release has no such finder."""
+
+
 def test_the_homework_release_cannot_do_the_homework(releases, tmp_path):
     """Every cheat, run with only the homework release's library importable (in a fresh
     Python, the release folder first on the path), fails: no such name, or not correct.
@@ -271,7 +277,7 @@ def test_the_homework_release_cannot_do_the_homework(releases, tmp_path):
         cube = np.array([m for m in signed if round(np.linalg.det(m)) == 1])
         assert check("2.1", cube).ok and check("3.4", e23, e23(cube), cube).ok   # the honest route
         """)
-    script = "import json\nresults = {}\n" + setup + "\n".join(
+    script = AS_INSTALLED + "import json\nresults = {}\n" + setup + "\n".join(
         f"try:\n" + textwrap.indent(code, "    ") + f"\n    results[{name!r}] = 'worked'\n"
         f"except (AttributeError, ImportError, AssertionError) as error:\n"
         f"    results[{name!r}] = type(error).__name__ + ': ' + str(error)[:120]"
@@ -293,8 +299,8 @@ def test_the_after_due_release_holds_no_answer_key(releases, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(releases["after-due"]), "MPLBACKEND": "Agg"}
     for code in ("import course.keys", "from course.exercises import exercise",
                  "import course.grade", "from course.checks.after_due import _expected_sign_flips"):
-        result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                env=env, cwd=tmp_path)
+        result = subprocess.run([sys.executable, "-c", AS_INSTALLED + code], capture_output=True,
+                                text=True, env=env, cwd=tmp_path)
         assert result.returncode != 0 and ("ModuleNotFoundError" in result.stderr
                                            or "ImportError" in result.stderr), code
     result = subprocess.run([sys.executable, "-c", "import quatlib as ql; ql.from_matrix([[1, 0, 0], [0, 1, 0], [0, 0, 1]])"],

@@ -17,8 +17,7 @@ A wrong answer is not an error, so a check never raises for one. It raises Value
 when misused (a bad ``tol``, or invalid data that the exercise itself provides). "matrix n"
 is item n of a list of matrices, numbered from 0, as each check says.
 
-The checks are public: they ship with a release. The answer keys and the declarations of the
-exercises (`course.exercises`, `course.keys`) do not.
+The checks are public: they ship with a release, and hold no answer.
 
 Examples
 --------
