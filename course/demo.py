@@ -7,8 +7,8 @@ the 24, or an axis and an angle in degrees) and adds the lines the demo prints.
 and the rotated axes, its artists updated in place for each new state, rendered by Agg
 to PNG. `live_demo` wires the notebook's ipywidgets controls to both: the text, and the
 figure with its alt text, in HTML widgets. `plot_steps` draws the text lines on an ``ax``,
-for a static figure. The steps are written from `quatlib.relations`, the same definitions
-the algorithm computes with, so the text cannot drift from the numbers.
+for a static figure. The steps are `quatlib.explain`'s `Explanation`, written from the same
+definitions the algorithm computes with, so the text cannot drift from the numbers.
 """
 
 import base64
@@ -18,57 +18,13 @@ import io
 import numpy as np
 
 from quatlib.cube import cube_names, cube_rotations
+from quatlib.explanation import explain
 from quatlib.extraction import choose_pivot, from_matrix, relation_matrix
 from quatlib.quaternion import from_axis_angle, to_axis_angle, to_matrix
-from quatlib.relations import COMPONENTS, relation_entries
+from quatlib.relations import COMPONENTS
 from quatlib.validation import TOL, SingularityError, as_array, as_rotation, check_flag, real, shown
 
 from .plots import AXIS_COLORS, COMPONENT_COLORS, TERM_LABELS, style_pivot_bars
-
-
-class _Text(str):
-    """A string that ``+`` and ``-`` join into the text of a sum, e.g. ``1 + m11 - m22``.
-
-    Fed to `relation_entries` instead of numbers, it writes out the formula that
-    function computes, in its own order.
-    """
-
-    def __add__(self, other):
-        return _Text(f"{self} + {other}")
-
-    def __radd__(self, other):
-        return _Text(f"{other} + {self}")
-
-    def __sub__(self, other):
-        return _Text(f"{self} - {other}")
-
-    def __rsub__(self, other):
-        return _Text(f"{other} - {self}")
-
-
-def _number(x):
-    """An entry of M to 8 significant digits (as Example E-4 prints them), in parentheses
-    when negative (it follows a sign)."""
-    return f"{x:.8g}" if x >= 0 else f"({x:.8g})"
-
-
-_NAMES = relation_entries([[_Text(f"m{r}{c}") for c in (1, 2, 3)] for r in (1, 2, 3)])
-"""K = 4 q qᵀ written out in the names m11 ... m33: E-42 on the diagonal, E-43 off it."""
-
-
-def _steps(M, K, q, p):
-    """The lines of algorithm E.2.3 on M with q_p as the pivot, ending with q (or None)."""
-    numbers = relation_entries([[_Text(_number(x)) for x in row] for row in M])
-    c = COMPONENTS[p]
-    lines = [f"4{c}² = {_NAMES[p][p]}", f"{'':{len(c) + 3}}= {numbers[p][p]} = {K[p, p]:.6g}"]
-    if q is None:
-        return lines
-    lines.append(f"{c} = √{K[p, p]:.6g} / 2 = {q[p]:.6g}")
-    for r in range(4):
-        if r != p:
-            lines += [f"4{c} {COMPONENTS[r]} = {_NAMES[p][r]} = {numbers[p][r]} = {K[p, r]:.6g}",
-                      f"    {COMPONENTS[r]} = {K[p, r]:.6g} / (4 · {q[p]:.6g}) = {q[r]:.6g}"]
-    return lines
 
 
 def demo_state(M=None, *, axis=None, angle=None, digits=None, tol=TOL):
@@ -90,27 +46,33 @@ def demo_state(M=None, *, axis=None, angle=None, digits=None, tol=TOL):
     Returns
     -------
     dict with
-        ``M`` (3, 3) the matrix used; ``terms`` (4,) its E-42 terms; ``pivot`` the index of
-        the largest; ``steps`` the lines of E.2.3 with that pivot (its root from E-42, then
-        the three E-43 relations that contain it, each with the numbers of M); ``q`` (4,)
+        ``M`` (3, 3) the matrix used, as floats; ``terms`` (4,) its E-42 terms; ``pivot``
+        the index of the largest; ``explanation`` the steps of E.2.3 on M, `quatlib.explain`
+        (M), and ``steps`` their text lines: the four E-42 terms with the numbers of M, the
+        pivot and why, its root, the three E-43 relations that contain it, q; ``q`` (4,)
         the result, equal to ``from_matrix(M)``;
-        ``q_s_steps`` the same lines with q_s forced as the pivot; ``q_s`` its result, or
-        None when ``4q_s² <= 0``; ``q_s_failure`` None, or the message of that failure;
-        ``q_s_error`` the largest difference between ``q_s`` and ``q`` (up to sign), or None.
+        ``q_s_explanation`` and ``q_s_steps`` the same with q_s forced as the pivot
+        (``explain(M, pivot=0)``, which stops at "cannot divide by q_s" when ``4q_s² <= 0``);
+        ``q_s`` its result, or None when ``4q_s² <= 0``; ``q_s_failure`` None, or the
+        message of that failure; ``q_s_error`` the largest difference between ``q_s`` and
+        ``q`` (up to sign), or None. The steps' numbers are decimals to 8 significant digits,
+        those of the floats in ``M``.
 
     Examples
     --------
     Example ① of the homework, where the two methods agree:
 
     >>> state = demo_state([[0, 1, 0], [0, 0, 1], [1, 0, 0]])
-    >>> print("\\n".join(state["steps"][:5]))
-    4q_s² = 1 + m11 + m22 + m33
-          = 1 + 0 + 0 + 0 = 1
-    q_s = √1 / 2 = 0.5
-    4q_s q_i = m32 - m23 = 0 - 1 = -1
-        q_i = -1 / (4 · 0.5) = -0.5
+    >>> print("\\n".join(state["steps"][2:3] + state["steps"][6:10]))
+      4q_s² = 1 + m11 + m22 + m33 = 1 + 0 + 0 + 0 = 1
+    all four equal 1: the tie rule takes the first, q_s
+    q_s = √1 / 2 = 0.5   (the positive root: q and −q are the same rotation)
+    E-43, the three relations with q_s:
+      4q_s q_i = m32 − m23 = 0 − 1 = −1  ⇒  q_i = −1 / (4·0.5) = −0.5
     >>> state["q"], state["q_s_error"]
     (array([ 0.5, -0.5, -0.5, -0.5]), 0.0)
+    >>> demo_state([[1, 0, 0], [0, -1, 0], [0, 0, -1]])["q_s_steps"][-1]
+    '4q_s² = 0: cannot divide by q_s'
     """
     given = [name for name, x in (("M", M), ("axis", axis), ("angle", angle)) if x is not None]
     if given not in (["M"], ["axis", "angle"]):
@@ -143,10 +105,11 @@ def demo_state(M=None, *, axis=None, angle=None, digits=None, tol=TOL):
     except SingularityError as err:
         q_s, failure = None, str(err)
     error = None if q_s is None else float(min(np.abs(q_s - q).max(), np.abs(q_s + q).max()))
+    steps, q_s_steps = explain(M, tol=tol), explain(M, pivot=0, tol=tol)
     return {"M": M, "terms": np.diagonal(K).copy(), "pivot": pivot,
-            "steps": _steps(M, K, q, pivot), "q": q,
-            "q_s_steps": _steps(M, K, q_s, 0), "q_s": q_s, "q_s_failure": failure,
-            "q_s_error": error}
+            "explanation": steps, "steps": str(steps).splitlines(), "q": q,
+            "q_s_explanation": q_s_steps, "q_s_steps": str(q_s_steps).splitlines(),
+            "q_s": q_s, "q_s_failure": failure, "q_s_error": error}
 
 
 def plot_steps(ax, lines, *, title=None):
@@ -356,20 +319,44 @@ class LiveFigure:
                 f'alt="{html.escape(self.alt)}" src="data:image/png;base64,{data}">')
 
 
+TEXT_STYLE = "margin: 0 0 0.3em; font-size: 11px; line-height: 1.25"
+"""The style of the demo's summary (title, M, both quaternions)."""
+
+STEPS_STYLE = "margin: 0 0 0.3em; font-size: 10px; line-height: 1.2"
+"""The style of the demo's two boxes of steps, each `Explanation.html` (13 lines when it
+divides, its first one wrapped): small and close, so that the slide holds the controls, the
+figure, the summary and both at 1280 × 720 (tests/test_browser.py checks the deck)."""
+
+SUBSCRIPTS = ("<style>.quatlib-live-steps :is(sub, sup), .quatlib-live-q-s :is(sub, sup) "
+              "{font-size: 75%; line-height: 0; position: relative; vertical-align: baseline} "
+              ".quatlib-live-steps sup, .quatlib-live-q-s sup {top: -0.5em} "
+              ".quatlib-live-steps sub, .quatlib-live-q-s sub {bottom: -0.25em}</style>")
+"""Subscripts and superscripts of the steps that do not make their line taller: the slideshow's
+theme sets them ``vertical-align: sub`` and ``super``, which adds a third to each such line."""
+
+
 def _pre(lines, css_class):
-    return (f'<pre class="{css_class}" style="margin: 0 0 0.3em; font-size: 11px; '
-            f'line-height: 1.25; white-space: pre-wrap">' + html.escape("\n".join(lines))
-            + "</pre>")
+    return (f'<pre class="{css_class}" style="{TEXT_STYLE}; white-space: pre-wrap">'
+            + html.escape("\n".join(lines)) + "</pre>")
+
+
+def _box(explanation, css_class, after=()):
+    """`Explanation.html` (one ``<div>`` a line) in a box of class ``css_class``, then the
+    text lines ``after``."""
+    return (f'<div class="{css_class}" style="{STEPS_STYLE}">' + explanation.html()
+            + "".join(f"<div>{html.escape(line)}</div>" for line in after) + "</div>")
 
 
 def live_html(state):
     """The text of the demo for ``state`` (from `live_state`), as two HTML fragments: the
-    summary (title, M, both quaternions), and the steps of E.2.3 over those of "always q_s"."""
+    summary (title, M, both quaternions), and the steps of E.2.3 (`Explanation.html`) over
+    those of "always q_s" and its verdict."""
     pivot = COMPONENTS[state["pivot"]]
     summary = _pre(state["summary"], "quatlib-live-summary")
-    steps = (f"<b>E.2.3, pivot {pivot}</b>" + _pre(state["steps"], "quatlib-live-steps")
-             + "<b>always q_s</b>" + _pre([*state["q_s_steps"], state["verdict"]],
-                                          "quatlib-live-q-s"))
+    steps = (SUBSCRIPTS
+             + f"<b>E.2.3, pivot {pivot}</b>" + _box(state["explanation"], "quatlib-live-steps")
+             + "<b>always q_s</b>" + _box(state["q_s_explanation"], "quatlib-live-q-s",
+                                          [state["verdict"]]))
     return summary, steps
 
 

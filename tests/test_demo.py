@@ -2,6 +2,8 @@
 
 import base64
 import html
+import re
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -9,8 +11,8 @@ import sympy as sp
 from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
-from course import demo
-from conftest import CUBE, EPS, EXAMPLE_1, IDS, KINDS, NAMES, raises
+from course import demo, precision
+from conftest import CUBE, EPS, EXAMPLE_1, IDS, KINDS, NAMES, axis_angle_from_name, raises
 
 AXIS_E4 = np.array([-0.81916073, 0.21949345, -0.52990408])
 """The rotation axis of Example E-4."""
@@ -19,17 +21,46 @@ HALF_TURNS = [n for n, kind in enumerate(KINDS) if kind.endswith("half-turn")]
 
 
 def sides(line):
-    """['4q_s q_i', 'm32 - m23', '0 - 1', '-1'] from a step line, split at its '='."""
-    return [side.strip() for side in line.split("=")]
+    """['4q_s q_i', 'm32 - m23', '0 - 1', '-1'] from a step line (its relation, before any
+    '⇒'), split at its '=', with the minus sign '−' read as '-'."""
+    return [side.strip() for side in line.split("⇒")[0].replace("−", "-").split("=")]
 
 
-@pytest.mark.parametrize("M", CUBE, ids=IDS)
-def test_values_agree_with_from_matrix(M):
-    state = demo.demo_state(M)
-    assert_array_equal(state["M"], M)
-    assert_array_equal(state["terms"], ql.pivot_terms(M))
-    assert state["pivot"] == ql.choose_pivot(ql.pivot_terms(M))
-    assert_array_equal(state["q"], ql.from_matrix(M))
+def written(line):
+    """The numbers a step line ends with, e.g. '... = (0.5, −0.5, −0.5, −0.5)', exactly as
+    written: [Fraction(1, 2), Fraction(-1, 2), ...]."""
+    return [Fraction(x.replace("−", "-"))
+            for x in re.findall(r"−?\d+(?:\.\d+)?(?:e[−+]\d+)?", line.rsplit("= ", 1)[1])]
+
+
+def exact_quaternion(name):
+    """The quaternion of the cube rotation called ``name``, exactly (sympy), from the name's
+    axis and angle alone (E-35/E-36: ``(cos θ/2, sin θ/2 · n/|n|)``), and its pivot: the
+    largest ``4q_p²``, the first of the tied. Signed so that the pivot is positive, as E.2.3
+    returns q."""
+    axis, angle = axis_angle_from_name(name)
+    half = sp.pi * int(round(np.degrees(angle))) / 360
+    q = [sp.cos(half)] + [sp.sin(half) * int(a) / sp.sqrt(int(axis @ axis)) for a in axis]
+    q = [sp.radsimp(sp.simplify(x)) for x in q]
+    terms = [4 * x**2 for x in q]
+    pivot = next(p for p in range(4) if all(terms[p] >= t for t in terms))
+    return [x if q[pivot] > 0 else -x for x in q], pivot
+
+
+@pytest.mark.parametrize("n", range(24), ids=IDS)
+def test_values_are_those_of_the_rotation_the_matrix_is_named_for(n):
+    """An oracle apart from E.2.3: q from the name's axis and angle, exactly; its terms 4q_p²
+    (0, 1, 2 or 4, exact in floats too) and pivot; q to rounding, and as the steps write it,
+    to their 8 digits."""
+    q, pivot = exact_quaternion(NAMES[n])
+    state = demo.demo_state(CUBE[n])
+    assert_array_equal(state["M"], CUBE[n])
+    assert state["terms"].tolist() == [float(4 * x**2) for x in q]
+    assert state["pivot"] == pivot
+    assert_allclose(state["q"], [float(x) for x in q], rtol=0, atol=EPS)
+    assert state["steps"][-1].startswith("q = (q_s, q_i, q_j, q_k) = (")
+    assert_allclose([float(x) for x in written(state["steps"][-1])], [float(x) for x in q],
+                    rtol=5e-8, atol=0)
 
 
 def test_axis_and_angle_give_the_matrix_of_that_rotation():
@@ -40,34 +71,69 @@ def test_axis_and_angle_give_the_matrix_of_that_rotation():
 
 @pytest.mark.parametrize("M", CUBE, ids=IDS)
 def test_steps_are_the_e42_and_e43_formulas_of_the_pivot_with_the_numbers_of_m(M):
-    """Each step line: formula == the sympy relation, numbers == the formula at M, value == K."""
+    """Each step line: formula == the sympy relation, numbers == the formula at M, value == K.
+    The four E-42 terms (lines 2-5), then the pivot's three E-43 relations (lines 9-11)."""
     state = demo.demo_state(M)
     p, K, symbolic = state["pivot"], ql.relation_matrix(M), ql.symbolic.relation_matrix()
+    C = ql.COMPONENTS
     m = {str(x): x for x in ql.symbolic.M}                   # the real symbols m11 ... m33
     at_M = dict(zip(ql.symbolic.M, np.ravel(M)))
-    lhs, formula = sides(state["steps"][0])
-    numbers, value = sides(state["steps"][1])[1:]
-    assert lhs == f"4{ql.COMPONENTS[p]}²"
-    rows = [(p, formula, numbers, value)]
-    others = [r for r in range(4) if r != p]
-    for r, line in zip(others, state["steps"][3::2]):
+    rows = []
+    for r, line in enumerate(state["steps"][2:6]):
         lhs, formula, numbers, value = sides(line)
-        assert lhs == f"4{ql.COMPONENTS[p]} {ql.COMPONENTS[r]}"
-        rows.append((r, formula, numbers, value))
-    for r, formula, numbers, value in rows:
-        assert sp.sympify(formula, locals=m) == symbolic[p, r]
-        assert float(sp.sympify(numbers)) == float(symbolic[p, r].subs(at_M)) == K[p, r] == float(value)
-    for r, line in zip(others, state["steps"][4::2]):
-        assert line.strip().startswith(f"{ql.COMPONENTS[r]} = ")
-        assert float(line.split(" = ")[-1]) == pytest.approx(state["q"][r], abs=1e-6)
+        assert lhs == f"4{C[r]}²"
+        rows.append((r, r, formula, numbers, value))
+    others = [r for r in range(4) if r != p]
+    relations = state["steps"][9:12]
+    for r, line in zip(others, relations):
+        lhs, formula, numbers, value = sides(line)
+        a, b = sorted((p, r))
+        assert lhs == f"4{C[a]} {C[b]}"
+        rows.append((p, r, formula, numbers, value))
+    for p_, r, formula, numbers, value in rows:
+        assert sp.sympify(formula, locals=m) == symbolic[p_, r]
+        assert float(sp.sympify(numbers)) == float(symbolic[p_, r].subs(at_M)) == K[p_, r] == float(value)
+    for r, line in zip(others, relations):
+        division = line.split("⇒")[1].strip()
+        assert division.startswith(f"{C[r]} = ")
+        q_r = float(division.split(" = ")[-1].replace("−", "-"))
+        assert q_r == pytest.approx(state["q"][r], abs=1e-6)
 
 
 def test_example_1_steps_are_the_homeworks():
-    """The homework's own lines: 4q_s² = 1 + 0 + 0 + 0 = 1, q_s = 0.5, q_i = -1 / (4 · 0.5)."""
+    """The homework's own lines: 4q_s² = 1 + 0 + 0 + 0 = 1, q_s = 0.5, q_i = −1 / (4·0.5), and
+    q = (1/2, −1/2, −1/2, −1/2), exactly."""
     steps = demo.demo_state(EXAMPLE_1)["steps"]
-    assert steps[1].split("= ", 1)[1] == "1 + 0 + 0 + 0 = 1"
-    assert steps[2] == "q_s = √1 / 2 = 0.5"
-    assert steps[3:5] == ["4q_s q_i = m32 - m23 = 0 - 1 = -1", "    q_i = -1 / (4 · 0.5) = -0.5"]
+    assert steps[2] == "  4q_s² = 1 + m11 + m22 + m33 = 1 + 0 + 0 + 0 = 1"
+    assert steps[6] == "all four equal 1: the tie rule takes the first, q_s"
+    assert steps[7].startswith("q_s = √1 / 2 = 0.5 ")
+    assert steps[9] == "  4q_s q_i = m32 − m23 = 0 − 1 = −1  ⇒  q_i = −1 / (4·0.5) = −0.5"
+    assert written(steps[-1]) == [Fraction(1, 2), Fraction(-1, 2), Fraction(-1, 2), Fraction(-1, 2)]
+
+
+def test_the_identity_writes_the_same_steps_with_always_q_s():
+    """Its pivot is q_s anyway: the two explanations differ only in why q_s is the pivot."""
+    state = demo.demo_state(np.eye(3))
+    steps, q_s_steps = state["steps"], state["q_s_steps"]
+    assert steps[6] == "the largest is 4q_s² = 4: pivot q_s"
+    assert q_s_steps[6] == "pivot=0 forces q_s (also the largest)"
+    assert q_s_steps[:6] + q_s_steps[7:] == steps[:6] + steps[7:]
+    assert written(steps[-1]) == [1, 0, 0, 0] and state["q_s_error"] == 0
+
+
+@pytest.mark.parametrize("gap, q_s_off", [(1, False), (0.001, True)], ids=["1deg", "0.001deg"])
+def test_near_a_half_turn_the_steps_write_the_40_digit_quaternion(gap, q_s_off):
+    """Short of 180° about the axis of Example E-4 by ``gap`` degrees, M rounded once from a
+    40-digit reference: E.2.3's steps write the reference q to their 8 digits; those of
+    "always q_s" too at 1°, but not at 0.001°, where q_s is 1e-5 and its error 1e-7."""
+    reference = precision.exact_near_half_turns(AXIS_E4, np.radians(gap))
+    state = demo.demo_state(precision.rounded_matrices(reference))
+    true_q = np.array(reference, dtype=float)
+    true_q *= np.sign(true_q[state["pivot"]])
+    assert_allclose([float(x) for x in written(state["steps"][-1])], true_q, rtol=5e-8, atol=0)
+    always = np.array([float(x) for x in written(state["q_s_steps"][-1])])
+    off = min(np.abs(always - true_q).max(), np.abs(always + true_q).max())     # q_s > 0 there
+    assert (off > 1e-7) if q_s_off else (off <= 5e-8)
 
 
 def test_pivot_is_the_largest_term_and_ties_go_to_the_first():
@@ -75,7 +141,8 @@ def test_pivot_is_the_largest_term_and_ties_go_to_the_first():
     assert_array_equal(third_turn["terms"], [1, 1, 1, 1])
     assert third_turn["pivot"] == 0
     half_turn = demo.demo_state(CUBE[NAMES.index("face half-turn 180° about +y")])
-    assert half_turn["pivot"] == 2 and half_turn["steps"][0].startswith("4q_j² =")
+    assert half_turn["pivot"] == 2
+    assert half_turn["steps"][6] == "the largest is 4q_j² = 4: pivot q_j"
 
 
 @pytest.mark.parametrize("n", range(24), ids=IDS)
@@ -84,7 +151,9 @@ def test_always_q_s_fails_exactly_on_the_half_turns(n):
     if n in HALF_TURNS:
         assert state["q_s"] is None and state["q_s_error"] is None
         assert "4q_s² = 0" in state["q_s_failure"] and "cannot divide by q_s" in state["q_s_failure"]
-        assert len(state["q_s_steps"]) == 2              # the E-42 term, and no division
+        assert state["q_s_steps"][-1] == "4q_s² = 0: cannot divide by q_s"
+        # the E-42 terms, and no division
+        assert len(state["q_s_steps"]) == 8 and "⇒" not in str(state["q_s_explanation"])
     else:
         assert state["q_s_failure"] is None
         assert_array_equal(state["q_s"], ql.from_matrix(CUBE[n], pivot=0))
