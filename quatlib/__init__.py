@@ -1,4 +1,4 @@
-"""quatlib: unit quaternions from rotation matrices by algorithm E.2.3 (Horn 1987).
+"""quatlib: unit quaternions and rotation matrices, and algorithm E.2.3 (Horn 1987).
 
 The math of HW1, after the Manual of Photogrammetry, Appendix E.2.3 ("Derivation of the Unit
 Quaternion Corresponding to a Rotation Matrix"); equation numbers (E-35 ... E-43) are the

@@ -222,22 +222,7 @@ def _style(exact, kind):
             matrix=lambda rows: r"\begin{bmatrix} " + r" \\ ".join(
                 " & ".join(number(x) for x in row) for row in rows) + r" \end{bmatrix}")
     plain = _plain if exact else (lambda x: _decimal(x).replace("-", "−"))
-    if kind == "html":
-        def name(c):
-            return f"q<sub>{c[2:]}</sub>"
-        number = lambda x: html.escape(plain(x))                      # noqa: E731
-        return SimpleNamespace(
-            kind=kind, number=number, text=html.escape, minus="−", dot="·", name=name,
-            square=lambda c: f"4{name(c)}<sup>2</sup>",
-            product=lambda a, b: f"4{name(a)} {name(b)}",
-            m=lambda r, c: f"m<sub>{r + 1}{c + 1}</sub>",
-            sqrt=lambda s: f"√{s}" if re.fullmatch(r"[\d.]+", s) else f"√({s})",
-            over=lambda a, b: ((f"({a})" if _is_sum(a) else a)
-                               + (f" / ({b})" if "·" in b else f" / {b}")),
-            implies=" ⇒ ", le="≤", indent="&emsp;", gap="&emsp;", approx=" ≈ ",
-            matrix=lambda rows: "[" + ", ".join(
-                "[" + ", ".join(number(x) for x in row) + "]" for row in rows) + "]")
-    return SimpleNamespace(
+    text = SimpleNamespace(
         kind=kind, number=plain, text=lambda s: s, minus="−", dot="·", name=lambda c: c,
         square=lambda c: f"4{c}²", product=lambda a, b: f"4{a} {b}",
         m=lambda r, c: f"m{r + 1}{c + 1}",
@@ -246,7 +231,17 @@ def _style(exact, kind):
                            + (f" / ({b})" if "·" in b else f" / {b}")),
         implies="  ⇒  ", le="≤", indent="  ", gap="   ", approx=" ≈ ",
         matrix=lambda rows: "[" + ", ".join(
-            "[" + ", ".join(plain(x) for x in row) + "]" for row in rows) + "]")
+            "[" + ", ".join(text.number(x) for x in row) + "]" for row in rows) + "]")
+    if kind == "html":                          # the text, with tags for sub- and superscripts
+        def name(c):
+            return f"q<sub>{c[2:]}</sub>"
+        text.number = lambda x: html.escape(plain(x))
+        text.text, text.name = html.escape, name
+        text.square = lambda c: f"4{name(c)}<sup>2</sup>"
+        text.product = lambda a, b: f"4{name(a)} {name(b)}"
+        text.m = lambda r, c: f"m<sub>{r + 1}{c + 1}</sub>"
+        text.implies, text.indent, text.gap = " ⇒ ", "&emsp;", "&emsp;"
+    return text
 
 
 def formula(p, r, kind="latex"):

@@ -36,8 +36,8 @@ def on_cube(check):
 
 
 def quaternion(M, q):
-    """Exercise 3.4's check on one matrix as the student's only one, with a right e23."""
-    return hw.check_all_quaternions(ql.from_matrix, [q], np.asarray(M)[None])
+    """Exercise 3.4's check on one matrix, 24 times the student's, with a right e23."""
+    return hw.check_all_quaternions(ql.from_matrix, [q] * 24, np.array([M] * 24))
 
 
 def terms_and_total(terms, total=4):
@@ -71,8 +71,8 @@ def with_sign(signs, n, r, value):
 CASES = {
     # notebook 01
     "sum: correct": (terms_and_total, [TERMS, K.trace()], "correct",
-                     "correct: the four E-42 terms sum to 4 for every matrix"),
-    "sum: 4 typed": (terms_and_total, [TERMS, 4], "correct", "correct: the four E-42 terms"),
+                     "correct: your four terms are the E-42 terms, for every matrix"),
+    "sum: 4 typed": (terms_and_total, [TERMS, 4], "correct", "correct: your four terms are the E-42 terms"),
     "sum: sympy 4": (terms_and_total, [TERMS, sp.Integer(4)], "correct", "correct"),
     "sum: numpy 4": (terms_and_total, [TERMS, np.int64(4)], "correct", "correct"),
     "sum: unevaluated": (terms_and_total, [TERMS, sp.Add(*TERMS, evaluate=False)], "correct",
@@ -93,7 +93,7 @@ CASES = {
                         "expected total, a sympy expression; got str 'four'"),
     "sum: three terms": (terms_and_total, [TERMS[:3]], "wrong", "expected terms, a list of the four"),
     # notebook 02, step 1
-    "24: correct": (check_24, [CUBE], "correct", "correct: all 24 rotations, each once"),
+    "24: correct": (check_24, [CUBE], "correct", "correct: all 24 rotations that send the axes onto ± axes, each once"),
     "24: any order, any form": (check_24, [[m.tolist() for m in CUBE[::-1]]], "correct",
                                 "correct: all 24"),
     "24: floats within rounding": (check_24, [CUBE + 1e-12], "correct", "correct: all 24"),
@@ -136,7 +136,7 @@ CASES = {
                  "product 9 has an entry that is NaN or infinite"),
     # notebook 03, step 3
     "q: correct": (quaternion, [CUBE[18], Q[18]], "correct",
-                   "correct: all 1: R(q) = M, each with its pivot component positive"),
+                   "correct: all 24: R(q) = M, each with its pivot component positive"),
     "q: rounded by hand": (quaternion, [CUBE[18], [0, 0.707, 0.707, 0]], "correct",
                            "correct"),
     "q: exact sympy": (quaternion, [CUBE[1], ql.explain(CUBE[1]).q], "correct",
@@ -161,7 +161,7 @@ CASES = {
                         "the sign of q_k is wrong: it comes from the E-43 relation that pairs q_k "
                         "with the pivot"),
     "q: shape": (quaternion, [EXAMPLE_1, [1, 0, 0]], "wrong",
-                 "expected q = (q_s, q_i, q_j, q_k) for each of your 1 matrices, shape (1, 4); got shape (1, 3)"),
+                 "expected q = (q_s, q_i, q_j, q_k) for each of your 24 matrices, shape (24, 4); got shape (24, 3)"),
     "q: all 24": (check_all_quaternions, [Q], "correct",
                   "correct: all 24: R(q) = M, each with its pivot component positive"),
     "q: 2 of 24": (check_all_quaternions, [Q * np.where(np.isin(np.arange(24), [3, 9]),
@@ -326,6 +326,22 @@ def test_an_item_of_the_students_24_that_is_no_rotation_is_not_judged():
     verdict = hw.check_failing(expected, mine)
     assert verdict.ok and "not judged: your matrix 7, no rotation" in verdict.message
     assert hw.check_failing(expected + [7], mine).ok
+
+
+def test_a_2_1_of_few_rotations_judges_nothing():
+    """3.x are judged on the student's 24; a few non-rotations are skipped, but a list that
+    is mostly no rotation (or not 24) judges nothing: 3.x cannot be right on nothing."""
+    for cube in (np.zeros((1, 3, 3)), -CUBE, CUBE[:20]):
+        for check, answer in ((hw.check_failing, []), (hw.check_pivots, [0] * len(cube)),
+                              (hw.check_four_way_ties, {})):
+            verdict = check(answer, cube)
+            assert verdict.status == "wrong" and "judged on your 24" in verdict.message
+    assert hw.check_orthogonal(np.zeros((1, 3, 3)), np.zeros((1, 3, 3))).status == "wrong"
+
+
+def test_an_overflowing_quaternion_is_wrong_not_an_error():
+    assert hw.check_quaternion_by_hand([1e308] * 4).status == "wrong"
+    assert hw.check_all_quaternions(ql.from_matrix, np.full((24, 4), 1e200), CUBE).status == "wrong"
 
 
 def test_an_e23_is_tried_on_the_homeworks_examples_first():

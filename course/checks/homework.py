@@ -174,8 +174,14 @@ def check_24(my_24):
     return correct("all 24 rotations that send the axes onto ± axes, each once")
 
 
-def _given(cube, where="exercise 2.1 (my_24, notebook 02)"):
-    """The student's own matrices as floats (n, 3, 3), or a not-attempted verdict."""
+UNJUDGED = 4
+"""The most items of the student's 2.1 that may be no rotation and still leave 3.x judged on
+the rest: a mistake or two there costs 2.1 only, a list of non-rotations judges nothing."""
+
+
+def _given(cube, where="exercise 2.1 (my_24, notebook 02)", rotations=True):
+    """The student's own matrices as floats (n, 3, 3), or the verdict if they cannot be judged
+    on: absent, not matrices, or (``rotations``) not 24 of which all but `UNJUDGED` rotations."""
     if cube is None:
         return None, Verdict("not attempted", f"not attempted yet: your matrices from {where} "
                                               "are not there: do that exercise, and run "
@@ -184,6 +190,11 @@ def _given(cube, where="exercise 2.1 (my_24, notebook 02)"):
     if M is None or not np.isfinite(M).all():
         return None, wrong(f"your matrices from {where} are not a list of 3×3 matrices "
                            f"(got {got(cube)}): fix that exercise first")
+    judged = int(_rotations(M).sum()) if rotations else len(M)
+    if len(M) != 24 or judged < 24 - UNJUDGED:
+        kept = f", {judged} of them rotations" if rotations else ""
+        return None, wrong(f"your matrices from {where} are {len(M)}{kept}: this exercise is "
+                           "judged on your 24, so fix that exercise first")
     return M, None
 
 
@@ -211,14 +222,14 @@ def check_orthogonal(products, my_24):
 
     Examples
     --------
-    >>> M = EXAMPLE_1[None]
+    >>> M = np.array([EXAMPLE_1] * 24)
     >>> check_orthogonal(M @ M, M)
     these are M M, not M Mᵀ: transpose the second factor
     """
     verdict = not_attempted(products, "the products M Mᵀ of your matrices")
     if verdict:
         return verdict
-    M, verdict = _given(my_24)
+    M, verdict = _given(my_24, rotations=False)
     if verdict:
         return verdict
     P = floats(products)
@@ -269,6 +280,8 @@ def diagnose(q, M):
         return ("q has NaN or infinity, which is what dividing by zero gives (0/0 is NaN): "
                 "one of your divisions was by a component that is 0 for this M; algorithm "
                 "E.2.3 divides by the pivot, the root of the largest E-42 term")
+    if np.abs(q).max() > 1e6:
+        return "|q| is far from 1: a rotation is a unit quaternion, |q| = 1"
     norm = np.linalg.norm(q)
     if norm == 0:
         return "q is (0, 0, 0, 0), which is no rotation: a unit quaternion has |q| = 1"
@@ -327,8 +340,8 @@ def check_quaternion_by_hand(q_hand):
 
     Examples
     --------
-    >>> check_quaternion_by_hand([0, -0.707, -0.707, 0])
-    right up to sign: E.2.3 takes the pivot's root positive, and the pivot here is q_i (the largest term; ties: the first)
+    >>> check_quaternion_by_hand([0.5, 0.5, 0.5, 0.5])
+    |q_s| does not fit this M: |q_s| = √(4q_s²) / 2, with the E-42 term 4q_s² from the diagonal of M; recheck that term, and the division that gave q_s
     """
     verdict = not_attempted(q_hand, "your quaternion (q_s, q_i, q_j, q_k)")
     if verdict:
@@ -354,7 +367,7 @@ def check_pivots(pivots, cube):
 
     Examples
     --------
-    >>> check_pivots(["q_k"], EXAMPLE_1[None])
+    >>> check_pivots(["q_k"] * 24, np.array([EXAMPLE_1] * 24))
     matrix 0: its pivot is not q_k; 4q_k² ties for the largest term, but the tie rule takes the first of the tied
     """
     verdict = not_attempted(pivots, "the pivots of your matrices")
@@ -400,7 +413,7 @@ def check_four_way_ties(four_way, cube):
 
     Examples
     --------
-    >>> check_four_way_ties({0: (1, 1, 1, 1)}, np.eye(3)[None])
+    >>> check_four_way_ties({0: (1, 1, 1, 1)}, np.array([np.eye(3)] * 24))
     matrix 0 does not tie four ways: its E-42 terms are not all equal
     """
     verdict = not_attempted(four_way, "a dict {n: (sign of q_s, q_i, q_j, q_k)}")
@@ -499,7 +512,7 @@ def check_failing(fails, cube):
 
     Examples
     --------
-    >>> check_failing([0], np.eye(3)[None])
+    >>> check_failing([0], np.array([np.eye(3)] * 24))
     matrix 0 does not fail: 4q_s² = 1 + m11 + m22 + m33 is not 0 there, so q_s is not 0
     """
     verdict = not_attempted(fails, "the list of matrix numbers n that fail")
