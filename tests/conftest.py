@@ -69,7 +69,7 @@ def raises(*parts, error=ValueError):
 
 ROOT = Path(__file__).resolve().parent.parent
 
-GRADED_WRONG = ("01_relations.ipynb", "03_extracting_quaternions.ipynb")
+GRADED_WRONG = ("01_relations.ipynb", "02_the_24_matrices.ipynb", "03_extracting_quaternions.ipynb")
 """The notebooks the grading test hands in with every answer wrong (each exercise's first wrong
 example, from its declaration); the others are not handed in by that student."""
 

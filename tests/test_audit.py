@@ -1,7 +1,7 @@
 """course.audit: every adapter in quatlib's convention, where each library fails on the 24 (as
 notebook 07 explains), the 40-digit references and the errors against them (notebooks 04 and 07,
 the benchmark's figures), and exercise 7.1's self-check. (What would give 7.1's answer away is
-in test_student_edition.py's GIVEAWAYS, with every other exercise's.)"""
+in test_releases.py's GIVEAWAYS, with every other exercise's.)"""
 
 import re
 import subprocess
@@ -18,6 +18,7 @@ import quatlib as ql
 from conftest import CUBE, EPS, IDS
 from course import audit as peers
 from course import checks, exercises
+from course.checks import after_due
 
 ROOT = Path(__file__).resolve().parent.parent
 CONVERSIONS = peers.conversions()
@@ -379,7 +380,7 @@ def test_versions_are_the_pinned_ones():
     ([19, 19, 21, 23], "wrong", "matrix 19 is listed 2 times"),
 ])
 def test_check_hughes_failures(answer, status, start):
-    verdict = checks.check_hughes_failures(answer)
+    verdict = after_due.check_hughes_failures(answer)
     assert verdict.status == status and verdict.message.startswith(start)
     assert "\n" not in verdict.message
 
@@ -387,7 +388,7 @@ def test_check_hughes_failures(answer, status, start):
 def test_exercise_7_1_is_registered_for_notebook_07():
     e = exercises.exercise("7.1")
     assert (e.notebook, e.answers, e.check) == (
-        "07_library_audit.ipynb", ("hughes_fails",), checks.check_hughes_failures)
+        "07_library_audit.ipynb", ("hughes_fails",), after_due.check_hughes_failures)
     cells = nbformat.read(ROOT / "notebooks" / e.notebook, as_version=4).cells
     assert any(c.source.startswith("### Exercise 7.1:") for c in cells)
     assert any(c.source.startswith("hughes_fails = None") for c in cells)
@@ -395,7 +396,7 @@ def test_exercise_7_1_is_registered_for_notebook_07():
 
 def test_wrong_answers_never_name_or_count_the_missing():
     for answer in ([], [19], [21, 23], [0, 1]):
-        message = checks.check_hughes_failures(answer).message
+        message = after_due.check_hughes_failures(answer).message
         assert not re.search(r"\b(19|21|23)\b", message.replace(f"matrix {answer[0]}" if answer
                                                                  else "", ""))
         assert not re.search(r"\b(one|two|three|1|2|3) (more|missing)", message)

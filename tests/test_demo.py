@@ -11,7 +11,8 @@ import sympy as sp
 from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
-from course import demo, precision
+from course import audit as precision
+from course import demo
 from conftest import CUBE, EPS, EXAMPLE_1, IDS, KINDS, NAMES, axis_angle_from_name, raises
 
 AXIS_E4 = np.array([-0.81916073, 0.21949345, -0.52990408])

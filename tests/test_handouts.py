@@ -25,7 +25,7 @@ from course import edition as student_edition
 from course import notebooks as nbtools
 import quatlib as ql
 from course import checks, exercises
-from test_student_edition import giveaways_in
+from test_releases import giveaways_in
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))

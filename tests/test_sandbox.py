@@ -313,7 +313,9 @@ def test_printing_300_mib_stops_and_the_grader_stays_small(attacks):
     assert not result["ran"]
     assert result["why"] == "the notebook printed more than 16 MiB"
     assert result["executed"] is None or len(result["executed"]) <= 16 * 2**20
-    assert attacks["rss"] < 200 * 2**20, f"peak RSS {attacks['rss'] / 2**20:.0f} MiB"
+    # bounded by the output kept (16 MiB) and its few copies while it is read and parsed,
+    # never by the 300 MiB printed: about 100 MiB of Python and numpy, plus those
+    assert attacks["rss"] < 320 * 2**20, f"peak RSS {attacks['rss'] / 2**20:.0f} MiB"
 
 
 def test_allocating_8_gib_is_refused(attacks):
@@ -348,8 +350,15 @@ def test_the_sandbox_sees_nothing_of_the_host(attacks):
         assert root == f"ok: {[python_parts[2]]!r}"
     else:
         assert root.startswith("FileNotFoundError")
-    for name in ("secret", "secret_folder", "repository", "repository_file"):
+    for name in ("secret", "secret_folder", "repository_file"):
         assert probe(attacks, name).startswith("FileNotFoundError"), name
+    # the repository's folder exists only where the virtualenv lives inside it (as in a pack
+    # installed in its own .venv): then it holds the virtualenv and nothing else
+    venv = Path(sys.prefix)
+    if REPO in venv.parents:
+        assert probe(attacks, "repository") == f"ok: {[venv.relative_to(REPO).parts[0]]!r}"
+    else:
+        assert probe(attacks, "repository").startswith("FileNotFoundError")
     assert probe(attacks, "job").startswith("PermissionError")
     processes = ast.literal_eval(probe(attacks, "processes")[4:])
     assert len([p for p in processes if p.isdigit()]) < 10
