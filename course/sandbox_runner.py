@@ -259,7 +259,12 @@ def run_one(job, name, text, work):
 
 
 def stopping(outcome, printed, died):
-    """What a failed harness cell means for the kernel: None if it can go on."""
+    """What a failed harness cell means for the kernel: None if it can go on.
+
+    ``outcome`` may be anything the kernel printed after the nonce (a dict without the
+    expected fields, a list...): only harness's own words stop the kernel."""
+    if not isinstance(outcome, str):
+        return None
     return {"timeout": "timeout", "overflow": printed, "died": died}.get(outcome)
 
 
