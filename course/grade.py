@@ -114,7 +114,8 @@ def grade_student(student, release, library, limits, use_sandbox):
     for e in mine:
         result = results.get(e.notebook)
         if e.notebook not in student.notebooks:
-            refused = [p for p in student.problems if e.notebook in p]
+            refused = [p for p in student.problems  # refused, not merely absent
+                       if e.notebook in p and p != f"{e.notebook}: not found"]
             verdicts[e.id] = (("error", refused[0]) if refused else
                               ("missing", f"{e.notebook} was not handed in"))
         elif result is not None and not result.ran:
