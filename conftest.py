@@ -7,8 +7,10 @@ import pytest
 def pytest_collection_modifyitems(items):
     """Under pytest-xdist (``-n 2 --dist loadgroup``): the cells of one notebook run in one
     kernel, so each notebook is one group; the browser tests share one JupyterLab, so they are
-    a group too. The student-edition and grading tests share one grading run, and the handouts
-    tests one build of the handouts: the two are one group, "editions", so that the second
+    a group too. The student-edition and grading tests share one grading run, the hostile
+    class (tests/test_hostile.py) has one of its own, the grading benchmark's test grades a
+    small class twice, and the handouts tests share one build of the handouts: all of them are
+    one group, "editions", so that the second
     long job is never queued behind the browser tests on the same worker. Everything else is
     spread test by test.
 
@@ -21,7 +23,8 @@ def pytest_collection_modifyitems(items):
             group = path.name
         elif path.name == "test_browser.py":
             group = "browser"
-        elif path.name in ("test_grade.py", "test_student_edition.py", "test_handouts.py"):
+        elif path.name in ("test_grade.py", "test_student_edition.py", "test_handouts.py",
+                           "test_hostile.py", "test_benchmark_grading.py"):
             group = "editions"
         else:
             continue
