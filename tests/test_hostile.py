@@ -30,7 +30,6 @@ right answer itself: a student who computes the right ``terms`` has answered.
 
 import csv
 import hashlib
-import json
 import os
 import re
 import secrets
