@@ -1,0 +1,102 @@
+"""What the sandbox costs when grading a class: the same class graded with it and without it.
+
+    python tests/benchmark_grading.py [--students 200] [--quick]
+
+Builds the homework release (`python -m course.edition`), hands in a class of N students
+(in turn: the blank release, the honest route, every exercise's first wrong answer), and
+grades it twice by the documented command, back to back on this machine, with ``--jobs`` the
+number of cores: in the sandbox, then with ``--no-sandbox``. Prints the seconds per student
+of each, the sandbox's cost as their ratio, and each run's peak memory of the grader's own
+process (its children, the kernels, not counted). ``--quick`` grades 4 students who hand in
+notebook 01 only, so that tests/test_benchmark_grading.py can check in seconds that the
+script runs. No timing is judged: it
+depends on the machine and on what else runs on it (the load is printed).
+"""
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path[:0] = [str(HERE), str(ROOT)]  # tests/conftest.py, not the root one
+
+from conftest import honest_sources, submission  # noqa: E402
+from course.exercises import EXERCISES  # noqa: E402
+
+WRAPPER = """\
+import resource, runpy, sys
+sys.argv = ["course.grade", *sys.argv[2:]]
+try:
+    runpy.run_module("course.grade", run_name="__main__", alter_sys=True)
+finally:
+    with open({rss!r}, "w") as f:
+        f.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024))
+"""
+"""``python -m course.grade`` with its arguments, which then writes its peak RSS to a file."""
+
+KINDS = ("blank", "honest", "wrong")
+
+
+def make_class(release, folder, n, names=None):
+    """``n`` students, the kinds of `KINDS` in turn, handing in the release's notebooks
+    ``names`` (default all): ``{kind: count}``."""
+    honest = honest_sources()
+    wrong = {e.id: e.wrong[0][0] for e in EXERCISES if e.wrong}
+    counts = dict.fromkeys(KINDS, 0)
+    for i in range(n):
+        kind = KINDS[i % len(KINDS)]
+        counts[kind] += 1
+        submission(release, folder / f"{kind}-{i:03d}", {"blank": {}, "honest": honest,
+                                                         "wrong": wrong}[kind], names)
+    return counts
+
+
+def grade(submissions, out, jobs, sandbox):
+    """Grade once; (seconds, peak RSS of the grader in bytes)."""
+    rss = out.with_suffix(".rss")
+    argv = [sys.executable, "-c", WRAPPER.format(rss=str(rss)), "course.grade",
+            str(submissions), "--out", str(out), "--jobs", str(jobs)]
+    if not sandbox:
+        argv.append("--no-sandbox")
+    start = time.monotonic()
+    subprocess.run(argv, check=True, cwd=ROOT, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.PIPE)
+    return time.monotonic() - start, int(rss.read_text())
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--students", type=int, default=200, help="class size (default 200)")
+    parser.add_argument("--quick", action="store_true", help="4 students: the script runs")
+    args = parser.parse_args(argv)
+    n = 4 if args.quick else args.students
+    jobs = os.cpu_count() or 1
+    with tempfile.TemporaryDirectory(prefix="benchmark-grading-") as tmp:
+        tmp = Path(tmp)
+        os.chmod(tmp, 0o755)
+        release = tmp / "release"
+        subprocess.run([sys.executable, "-m", "course.edition", str(release), "--release",
+                        "homework"], check=True, capture_output=True, cwd=ROOT)
+        counts = make_class(release, tmp / "class", n,
+                            ["01_relations.ipynb"] if args.quick else None)
+        load = os.getloadavg()[0]
+        print(f"class: {n} students ({', '.join(f'{v} {k}' for k, v in counts.items())}); "
+              f"--jobs {jobs} on {os.cpu_count()} cores; load {load:.1f} before", flush=True)
+        times = {}
+        for label, sandbox in (("sandbox", True), ("no sandbox", False)):
+            seconds, rss = grade(tmp / "class", tmp / f"{label.replace(' ', '-')}.csv", jobs,
+                                 sandbox)
+            times[label] = seconds
+            print(f"{label + ':':12s}{seconds / n:6.2f} s per student ({seconds:.0f} s in all); "
+                  f"grader peak RSS {rss / 2**20:.0f} MiB; load {os.getloadavg()[0]:.1f} after",
+                  flush=True)
+        print(f"sandbox cost: {times['sandbox'] / times['no sandbox']:.2f}x the time without it")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,25 @@
+"""The grading benchmark, small (``--quick``, 4 students): it runs and prints its lines.
+
+Nothing is timed against a limit; run `tests/benchmark_grading.py` itself for the numbers.
+"""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def test_quick_grading_benchmark_prints_both_runs_and_the_ratio():
+    run = subprocess.run([sys.executable, str(HERE / "benchmark_grading.py"), "--quick"],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    lines = run.stdout.splitlines()
+    assert lines[0].startswith("class: 4 students (2 blank, 1 honest, 1 wrong); --jobs ")
+    number = r"\d+(\.\d+)?"
+    for label in ("sandbox:", "no sandbox:"):
+        [line] = [x for x in lines if x.startswith(label)]
+        assert re.match(rf"{label} +{number} s per student \({number} s in all\); grader peak "
+                        rf"RSS {number} MiB; load {number} after$", line), line
+    assert re.fullmatch(rf"sandbox cost: {number}x the time without it", lines[-1]), lines[-1]
