@@ -696,3 +696,11 @@ def test_dot_named_folders_are_reported_not_dropped(hostile):
     for name in NOT_GRADED:
         assert f"not graded: {name!r}: a dot-named folder, skipped" in err
         assert name not in safe_names(hostile)
+
+
+def test_a_rewritten_harness_cell_is_unreadable_not_a_crash_of_the_runner(hostile):
+    """The input transformer rewrote the export cell to print, after the nonce, a JSON object
+    that is not the harness's: the runner used to fail on it (TypeError: unhashable type)."""
+    text = feedback(hostile, "transformer")
+    assert "the exported values could not be read" in text
+    assert "runner failed" not in text
