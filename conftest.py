@@ -23,7 +23,7 @@ def pytest_collection_modifyitems(items):
             group = path.name
         elif path.name == "test_browser.py":
             group = "browser"
-        elif path.name in ("test_grade.py", "test_student_edition.py", "test_handouts.py",
+        elif path.name in ("test_grade.py", "test_new_exercise.py", "test_handouts.py",
                            "test_hostile.py", "test_benchmark_grading.py"):
             group = "editions"
         else:
