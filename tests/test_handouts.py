@@ -21,6 +21,7 @@ import pytest
 from bs4 import BeautifulSoup
 
 from course import handouts
+from course import edition
 from course import edition as student_edition
 from course import notebooks as nbtools
 import quatlib as ql
@@ -132,8 +133,8 @@ def image_alts(nb):
 def test_the_documented_command_writes_every_handout(built):
     out, _, result = built
     expected = ({f"html/instructor/{p.stem}.html" for p in NOTEBOOKS}
-                | {f"html/student/{p.stem}.html" for p in NOTEBOOKS
-                   if exercises.exercises_of(p.name)}
+                | {f"html/student/{Path(name).stem}.html"
+                   for name in edition.RELEASES["homework"].notebooks}
                 | {f"html/{name}.html" for name in handouts.PDFS}
                 | {f"{name}{suffix}.pdf" for name in handouts.PDFS for suffix in handouts.SIZES})
     files = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}
@@ -249,22 +250,22 @@ def test_the_homework_asks_and_does_not_answer(pdfs, built):
                          "Do any of the 24 cases fail?", "scalar first", "Handing in"):
             assert squeeze(question) in text, question
         for e in exercises.EXERCISES:
-            assert squeeze(f'Exercise {e.id}:') in text and squeeze(
-                f'check("{e.id}", {", ".join(e.answers)})') in text, e.id
+            if e.notebook in edition.RELEASES["homework"].notebooks:
+                assert squeeze(f'Exercise {e.id}:') in text and squeeze(e.call) in text, e.id
 
 
 def answer_texts(e):
     """What the answer key must say for exercise ``e``, from its answer (Exercise.key)."""
-    [value] = e.key()
+    value = e.key()[-1]
     names = ql.cube_names()
     if e.id == "1.1":
-        return ["expandsto4"]
+        return ["sumto4"]
     if e.id in ("2.1", "3.4"):
         return ["tableabove"]
     if e.id == "2.2":
         return ["everyproductisexactlytheidentity"]
     if e.id == "3.1":
-        return ["q18=" + q_text(value)]
+        return ["q_hand=" + q_text(value)]
     if e.id == "3.2":
         return [f"{c}:" + ",".join(str(n) for n in range(24) if value[n] == p)
                 for p, c in enumerate(ql.COMPONENTS)]

@@ -4,6 +4,7 @@ import csv
 import io
 import os
 import socket
+import tempfile
 
 import pytest
 
@@ -50,7 +51,10 @@ def submissions(tmp_path, secret):
         file.truncate(3 * 2**30)
     sock = student("mallory-socket", text=None)
     server = socket.socket(socket.AF_UNIX)
-    server.bind(str(sock / NB))
+    short = tempfile.mkdtemp(dir="/tmp")          # a socket's path must be short: bind, then move
+    server.bind(os.path.join(short, "s"))
+    os.rename(os.path.join(short, "s"), sock / NB)
+    os.rmdir(short)
     student("..dots")
     student(".hidden")
     student("eve\nnewline")
