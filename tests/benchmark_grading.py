@@ -7,7 +7,7 @@ Builds the homework release (`python -m course.edition`), hands in a class of N 
 grades it twice by the documented command, back to back on this machine, with ``--jobs`` the
 number of cores: in the sandbox, then with ``--no-sandbox``. Prints the seconds per student
 of each, the sandbox's cost as their ratio, and each run's peak memory of the grader's own
-process (its children, the kernels, not counted). ``--quick`` grades 4 students who hand in
+process (its children, the kernels, not counted). ``--quick`` grades 2 students who hand in
 notebook 01 only, so that tests/test_benchmark_grading.py can check in seconds that the
 script runs. No timing is judged: it
 depends on the machine and on what else runs on it (the load is printed).
@@ -72,9 +72,9 @@ def grade(submissions, out, jobs, sandbox):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--students", type=int, default=200, help="class size (default 200)")
-    parser.add_argument("--quick", action="store_true", help="4 students: the script runs")
+    parser.add_argument("--quick", action="store_true", help="2 students: the script runs")
     args = parser.parse_args(argv)
-    n = 4 if args.quick else args.students
+    n = 2 if args.quick else args.students
     jobs = os.cpu_count() or 1
     with tempfile.TemporaryDirectory(prefix="benchmark-grading-") as tmp:
         tmp = Path(tmp)

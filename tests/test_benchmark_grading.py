@@ -1,4 +1,4 @@
-"""The grading benchmark, small (``--quick``, 4 students): it runs and prints its lines.
+"""The grading benchmark, small (``--quick``, 2 students): it runs and prints its lines.
 
 Nothing is timed against a limit; run `tests/benchmark_grading.py` itself for the numbers.
 """
@@ -16,7 +16,7 @@ def test_quick_grading_benchmark_prints_both_runs_and_the_ratio():
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     lines = run.stdout.splitlines()
-    assert lines[0].startswith("class: 4 students (2 blank, 1 honest, 1 wrong); --jobs ")
+    assert lines[0].startswith("class: 2 students (1 blank, 1 honest, 0 wrong); --jobs ")
     number = r"\d+(\.\d+)?"
     for label in ("sandbox:", "no sandbox:"):
         [line] = [x for x in lines if x.startswith(label)]

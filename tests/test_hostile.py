@@ -514,7 +514,7 @@ def hostile(tmp_path_factory):
     started = time.monotonic()
     run = subprocess.run([sys.executable, "-c", WRAPPER.format(rss=str(rss)), "course.grade",
                           str(subs), "--out", str(out), "--feedback", str(feedback),
-                          "--jobs", "2", "--timeout", "30"],
+                          "--jobs", "2", "--timeout", "15"],
                          capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
     seconds = time.monotonic() - started
     graded_book, graded_feedback = tree_hash(out.parent / "gradebook.csv"), tree_hash(feedback)
