@@ -2,7 +2,7 @@
 (exercise 2.1), notebook 03 loads them, so that everything after works on yours.
 
 They are kept as plain JSON next to the notebooks, ``my_24.json``: numbers only, easy to read,
-and never run as code. Saving an answer that is still None saves nothing; loading before
+and never run as code; written atomically, and not at all when it already holds them. Saving an answer that is still None saves nothing; loading before
 notebook 02 has saved gives None and says so.
 """
 
@@ -33,10 +33,12 @@ def save_24(my_24, folder="."):
     values = [[[int(x) if float(x).is_integer() else float(x) for x in row] for row in m]
               for m in M]
     path = Path(folder) / FILE
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{FILE}.", suffix=".tmp")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        json.dump({"my_24": values}, f)
-    os.replace(tmp, path)
+    text = json.dumps({"my_24": values})
+    if not path.is_file() or path.read_text(encoding="utf-8") != text:    # else: kept as it is
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{FILE}.", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
     print(f"saved your {len(values)} matrices to {FILE}, for notebook 03")
 
 

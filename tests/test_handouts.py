@@ -63,15 +63,16 @@ def built(tmp_path_factory):
     return out, before, result
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def chromium(tmp_path_factory):
-    """The build's own chromium (handouts.Browser): one for every page opened here."""
+    """The build's own chromium (handouts.Browser): one for every page opened here, closed at
+    the end of this module (a sync Playwright still open would refuse the browser tests')."""
     need_chromium()
     with handouts.Browser(tmp_path_factory.mktemp("typeset")) as b:
         yield b
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def chromium_page(chromium):
     return chromium.new_page()
 
