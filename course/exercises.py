@@ -124,11 +124,6 @@ def exercises_of(notebook):
     return [e for e in EXERCISES if e.notebook == notebook]
 
 
-def notebooks():
-    """The notebooks that have exercises, in order."""
-    return list(dict.fromkeys(e.notebook for e in EXERCISES))
-
-
 def judge(values, hidden=None):
     """Judge every exercise on the answer values of a student's notebooks: ``{id: (status,
     message)}``, for grading. ``values`` is ``{variable name: value}`` per notebook,

@@ -22,7 +22,6 @@ from bs4 import BeautifulSoup
 
 from course import handouts
 from course import edition
-from course import edition as student_edition
 from course import notebooks as nbtools
 import quatlib as ql
 from course import checks, exercises
@@ -369,7 +368,7 @@ def test_nbconvert_warns_of_a_figure_without_alt_text(caplog):
 
 def test_the_student_pages_drop_speaker_notes():
     """The student pages are made from the student edition, which drops them."""
-    nb = student_edition.student_edition(small_notebook())
+    nb = edition.student_edition(small_notebook())
     assert not any("notes" in c.metadata.get("tags", []) for c in nb.cells)
     assert len(nb.cells) == len(small_notebook().cells) - 1
 
