@@ -23,7 +23,7 @@ The math is typeset at build time, by the MathJax 2.7 that jupyter-server-mathja
 (HTML-CSS output, its STIX-Web fonts), in the system chromium (Playwright); the pages keep the
 result, with the fonts it uses embedded, and no script, so they load nothing: no MathJax,
 require.js or widget manager from a CDN, no file beside them. Figures are
-embedded, each with its alt text (the output metadata that ql.show stores); a widget (the
+embedded, each with its alt text (the output metadata that plots.show stores); a widget (the
 live demo's controls) cannot run in a static page and shows a note instead. Every request
 the browser makes while building is checked: anything but a local file fails the build.
 
