@@ -1,4 +1,4 @@
-"""Every notebook carries the slide metadata of scripts/slides.py's rule (run it after a change)."""
+"""Every notebook carries the slide metadata of course/slides.py's rule (run it after a change)."""
 
 from pathlib import Path
 
@@ -12,7 +12,7 @@ NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_slides_follow_the_rule(path):
-    """If this fails: .venv/bin/python scripts/slides.py notebooks/*.ipynb"""
+    """If this fails: .venv/bin/python -m course.slides notebooks/*.ipynb"""
     nb = nbformat.read(path, as_version=4)
     stored = [cell.metadata.get("slideshow") for cell in nb.cells]
     assert stored == [{"slide_type": kind} for kind in slides.slide_types(nb.cells)]
