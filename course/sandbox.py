@@ -371,10 +371,18 @@ def _bwrap_argv(bwrap, limits, library, job_bytes, command, uid):
                 "--unshare-cgroup-try", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID"]
     args += ["--die-with-parent", "--new-session", "--clearenv", "--hostname", "sandbox"]
     args += _mirror_root_entries()
-    args += _python_binds()
+    binds = _python_binds()
+    # /tmp is the scratch's tmp/, a link, unless Python or the virtualenv lives below /tmp
+    # (a checkout there): then /tmp is a size-capped tmpfs of its own, mounted before them
+    below_tmp = any(a.startswith("/tmp/") for a in binds)
+    if below_tmp:
+        args += ["--perms", "1777", "--size", str(int(limits.scratch)), "--tmpfs", "/tmp"]
+    args += binds
     args += ["--proc", "/proc", "--dev", "/dev",
-             "--perms", "1777", "--size", str(int(limits.scratch)), "--tmpfs", BOX_SCRATCH,
-             "--symlink", f"{BOX_SCRATCH}/tmp", "/tmp",
+             "--perms", "1777", "--size", str(int(limits.scratch)), "--tmpfs", BOX_SCRATCH]
+    if not below_tmp:
+        args += ["--symlink", f"{BOX_SCRATCH}/tmp", "/tmp"]
+    args += [
              "--perms", "0755", "--dir", "/opt", "--perms", "0755", "--dir", BOX,
              "--perms", "0755", "--dir", f"{BOX}/runner",
              "--perms", "0444", "--ro-bind-data", str(runner_fd), BOX_RUNNER,

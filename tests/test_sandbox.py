@@ -343,6 +343,8 @@ def test_the_sandbox_sees_nothing_of_the_host(attacks):
     assert probe(attacks, "environ_1").startswith("PermissionError")
     for name in ("cmdline_1", "cmdline_parent"):
         text = probe(attacks, name)
+        for python in {sys.prefix, sys.base_prefix}:     # the command itself: bwrap, python
+            text = text.replace(os.path.realpath(python), "PYTHON").replace(python, "PYTHON")
         assert "/tmp" not in text and str(attacks["library"]) not in text, text
     # /root holds nothing but the way to the Python installation, if that lives there
     root = probe(attacks, "root")
