@@ -469,6 +469,8 @@ def run_notebooks(notebooks, exports, calls, library, limits=Limits(), *, sandbo
         finally:
             for fd in closers:
                 os.close(fd)
+            if uid is not None:
+                _reap(uid)
     else:
         with tempfile.TemporaryDirectory(prefix="course-run-") as scratch:
             job.update({"drop_to": None, "own_pid_namespace": False, "values": str(VALUES),
@@ -562,6 +564,33 @@ def _run_capped(argv, fds, env, cwd, limits, total, cap):
     proc.stdout.close()
     proc.stderr.close()
     return bytes(out[:cap]), err.decode("utf-8", "replace"), proc.returncode, ended
+
+
+def _reap(uid, seconds=10.0):
+    """Wait until no process of the sandbox's own ``uid`` is left, killing any still there:
+    the pid namespace ends with bwrap, but its processes die asynchronously, and nothing of
+    the run may outlive it."""
+    deadline = time.monotonic() + seconds
+    while True:
+        left = []
+        for pid in filter(str.isdigit, os.listdir("/proc")):
+            try:
+                with open(f"/proc/{pid}/status", encoding="ascii", errors="replace") as f:
+                    status = f.read()
+            except OSError:
+                continue
+            line = next((l for l in status.splitlines() if l.startswith("Uid:")), "")
+            state = next((l for l in status.splitlines() if l.startswith("State:")), "")
+            if line.split()[1:2] == [str(uid)] and state.split()[1:2] != ["Z"]:
+                left.append(int(pid))
+        if not left or time.monotonic() > deadline:
+            return
+        for pid in left:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        time.sleep(0.05)
 
 
 def _kill(proc):
