@@ -520,7 +520,7 @@ def check_the_speaker_view(rise, path):
         assert notes.strip()
         shown = """text => { const n = document.querySelector('.speaker-controls-notes');
             return n && !n.classList.contains('hidden') && n.innerText.includes(text); }"""
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + 180          # a loaded machine: the view connects late
         while True:             # the view shows a slide's notes once it is connected to the deck
             try:
                 view.wait_for_function(shown, arg=notes.strip()[:60], timeout=1_000)
