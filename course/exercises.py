@@ -12,7 +12,7 @@ its notebook cells, its check, and one `Exercise` here.
 Examples
 --------
 >>> [e.id for e in exercises_of("02_the_24_matrices.ipynb")]
-['2.1', '2.2']
+['2.1', '2.2', '2.3', '2.4']
 >>> exercise("3.5").call
 'check("3.5", fails, cube)'
 """
@@ -34,8 +34,9 @@ class Exercise:
     called ``check(*answers, *given)``. ``key()`` is the answer (one value per answer variable)
     on the 24 in quatlib's order, ``show(*answers)`` the HTML the answer key prints for it (None:
     the matrix numbers with their names); ``hidden``, if any, tests a function the student
-    wrote on cases they never saw (`course.keys.Hidden`); ``wrong`` holds ``(source of the
-    answer cell, start of the check's message)`` pairs, for the tests."""
+    wrote on cases they never saw (`course.keys.Hidden`). ``right`` and ``wrong`` hold
+    ``(source of the answer cell, start of the check's message)`` pairs: forms of a right
+    answer a student writes, and wrong answers, for the tests."""
 
     id: str
     notebook: str
@@ -45,6 +46,7 @@ class Exercise:
     show: Callable | None = None
     given: tuple = ()
     hidden: object = None
+    right: tuple = field(default=())
     wrong: tuple = field(default=())
 
     def __post_init__(self):
@@ -54,7 +56,7 @@ class Exercise:
 
     @property
     def call(self):
-        """The self-check cell of the notebook: ``check("3.2", pivots, cube)``."""
+        """The self-check cell of the notebook: ``check("3.2", terms, pivots, cube)``."""
         names = [*self.answers, *(name for name, _ in self.given)]
         return f'check("{self.id}", {", ".join(names)})'
 
@@ -71,31 +73,95 @@ MY_24 = (("my_24", "2.1"),)
 CUBE = (("cube", "2.1"),)
 """The student's own 24 of exercise 2.1: ``my_24`` in notebook 02, ``cube`` in notebook 03."""
 
+E23_LISTS = """\
+from quatlib.relations import relation_entries
+
+def e23(M):
+    M = np.asarray(M, dtype=float)
+    if M.ndim == 3:
+        return [e23(m) for m in M]
+    K = np.array(relation_entries(M.tolist()))
+    p = int(np.argmax(np.diag(K)))
+    return list(K[p] / (2 * np.sqrt(K[p, p])))
+
+q24 = [list(q) for q in e23(cube)]"""
+"""Exercise 3.4 with the release's E-42/E-43 table and lists, not arrays: a right answer in
+another form."""
+
 EXERCISES = (
     Exercise("1.1", NB01, ("terms", "total"), homework.check_sum_of_terms, keys.key_sum_of_terms,
              keys.show_sum_of_terms,
+             right=(("terms = K.diagonal()\ntotal = sp.simplify(sum(terms))", "correct: your four"),
+                    ("m11, m22, m33 = sp.symbols('m11 m22 m33')\n"
+                     "terms = [1 + m11 + m22 + m33, 1 + m11 - m22 - m33, 1 - m11 + m22 - m33, "
+                     "1 - m11 - m22 + m33]\ntotal = 4", "correct: your four"),
+                    ("import numpy as np\nterms = np.array([K[p, p] for p in range(4)])\n"
+                     "total = sp.expand(terms.sum())", "correct: your four"),
+                    ("terms = tuple(K[p, p] for p in range(4))\ntotal = K.trace()", "correct")),
              wrong=(("terms = [K[0, 0]] * 4\ntotal = 4", "terms[1] is not 4q_i²"),)),
+    Exercise("1.2", NB01, ("least",), homework.check_least_pivot_term, keys.key_least_pivot_term,
+             keys.show_least_pivot_term,
+             right=(("least = total / 4", "correct: four terms"), ("least = 1.0", "correct"),
+                    ("least = sp.Rational(4, 4)", "correct")),
+             wrong=(("least = 0", "if the largest term were 0"),
+                    ("least = 4", "the largest term can be less than 4"))),
     Exercise("2.1", NB02, ("my_24",), homework.check_24, keys.key_24, keys.show_24,
              wrong=(("my_24 = [ql.from_axis_images(['+y', '-x', '+z'])] * 24",
                      "matrix 0 appears again as matrix 1"),)),
     Exercise("2.2", NB02, ("products",), homework.check_orthogonal, keys.key_orthogonal,
              keys.show_orthogonal, given=MY_24,
+             right=(("products = [np.array(M) @ np.array(M).T for M in my_24]",
+                     "correct: M Mᵀ = I for all 24, exactly"),
+                    ("products = np.einsum('nij,nkj->nik', np.array(my_24, dtype=float), "
+                     "np.array(my_24, dtype=float))", "correct: M Mᵀ = I for all 24, to rounding")),
              wrong=(("products = np.array(my_24) @ np.array(my_24)", "these are M M, not M Mᵀ"),)),
+    Exercise("2.3", NB02, ("dets",), homework.check_determinants, keys.key_determinants,
+             keys.show_determinants, given=MY_24,
+             right=(("dets = ql.det_exact(np.array(my_24))", "correct: det M of each of your 24, "
+                                                              "exactly"),
+                    ("dets = [round(np.linalg.det(M)) for M in my_24]", "correct: det M of each"),
+                    ("dets = np.linalg.det(np.array(my_24, dtype=float))",
+                     "correct: det M of each of your 24, to rounding")),
+             wrong=(("dets = [1] * 23 + [-1]", "det 23 is not det M of your matrix 23"),)),
+    Exercise("2.4", NB02, ("kinds",), homework.check_kinds, keys.key_kinds, keys.show_kinds,
+             given=MY_24,
+             wrong=(("kinds = ['identity'] * 24", "matrix 1 is no identity"),)),
     Exercise("3.1", NB03, ("q_hand",), homework.check_quaternion_by_hand, keys.key_by_hand,
              keys.show_by_hand,
+             right=(("q_hand = sp.Matrix([0, sp.sqrt(2) / 2, sp.sqrt(2) / 2, 0])", "correct"),
+                    ("q_hand = np.array([[0], [0.707], [0.707], [0]])", "correct"),
+                    ("q_hand = [0, 0.707, 0.707, 0]", "correct"),
+                    ("q_hand = sp.Quaternion(0, sp.sqrt(2) / 2, sp.sqrt(2) / 2, 0)", "correct")),
              wrong=(("q_hand = [np.nan] * 4", "q has NaN or infinity"),)),
-    Exercise("3.2", NB03, ("pivots",), homework.check_pivots, keys.key_pivots, keys.show_pivots,
-             given=CUBE, wrong=(("pivots = 'q_s'", "expected 24 pivots"),)),
+    Exercise("3.2", NB03, ("terms", "pivots"), homework.check_pivots, keys.key_pivots,
+             keys.show_pivots, given=CUBE,
+             right=(("terms = [[1 + M[0][0] + M[1][1] + M[2][2], 1 + M[0][0] - M[1][1] - M[2][2], "
+                     "1 - M[0][0] + M[1][1] - M[2][2], 1 - M[0][0] - M[1][1] + M[2][2]] "
+                     "for M in cube]\n"
+                     "pivots = [['q_s', 'q_i', 'q_j', 'q_k'][t.index(max(t))] for t in terms]",
+                     "correct: q_s for 15"),),
+             wrong=(("terms = np.ones((24, 4))\npivots = 'q_s'", "terms[0, 0] is not 4q_s²"),
+                    ("terms = np.array([[1 + M[0, 0] + M[1, 1] + M[2, 2], 1 + M[0, 0] - M[1, 1] - "
+                     "M[2, 2], 1 - M[0, 0] + M[1, 1] - M[2, 2], 1 - M[0, 0] - M[1, 1] + M[2, 2]] "
+                     "for M in cube])\npivots = 'q_s'", "expected 24 pivots"))),
     Exercise("3.3", NB03, ("four_way",), homework.check_four_way_ties, keys.key_four_way_ties,
              keys.show_four_way_ties, given=CUBE,
              wrong=(("four_way = {0: (1, 1, 1, 1)}", "matrix 0 does not tie four ways"),)),
     Exercise("3.4", NB03, ("e23", "q24"), homework.check_all_quaternions,
              keys.key_all_quaternions, keys.show_all_quaternions, given=CUBE,
              hidden=keys.HIDDEN_E23,
+             right=((E23_LISTS, "correct: e23 gives the homework's q"),),
              wrong=(("e23 = lambda M: np.array([0.5, -0.5, -0.5, -0.5])\nq24 = None",
                      "e23 on Example E-4 as printed does not give the homework's q"),)),
     Exercise("3.5", NB03, ("fails",), homework.check_failing, keys.key_failing, given=CUBE,
+             right=(("fails = {int(n) for n in np.flatnonzero(1 + np.trace(cube, axis1=1, axis2=2)"
+                     " == 0)}", "correct: dividing by q_s fails"),),
              wrong=(("fails = [0]", "matrix 0 does not fail"),)),
+    Exercise("3.6", NB03, ("pivot_fails",), homework.check_pivot_failing, keys.key_pivot_failing,
+             keys.show_pivot_failing, given=CUBE,
+             right=(("pivot_fails = np.array([], dtype=int)", "correct: the largest E-42 term"),
+                    ("pivot_fails = set()", "correct")),
+             wrong=(("pivot_fails = [7]", "matrix 7 does not fail"),)),
     Exercise("4.1", NB04, ("flips",), after_due.check_sign_flips, keys.key_sign_flips,
              wrong=(("flips = [0]", "matrix 0 is not flipped"),)),
     Exercise("6.1", NB06, ("locked",), after_due.check_gimbal_locked, keys.key_gimbal_locked,
@@ -124,42 +190,30 @@ def exercises_of(notebook):
     return [e for e in EXERCISES if e.notebook == notebook]
 
 
-def judge(values, hidden=None):
-    """Judge every exercise on the answer values of a student's notebooks: ``{id: (status,
-    message)}``, for grading. ``values`` is ``{variable name: value}`` per notebook,
-    ``{notebook: {name: value}}`` (absent notebook: "missing"; absent variable: "not
-    attempted"); ``hidden`` is ``{id: [outcome of each hidden case]}`` (`course.keys.Hidden`).
+def judge(e, answers, given, outcomes=None):
+    """The verdict ``(status, message)`` of exercise ``e`` on the student's answer values, for
+    grading: ``answers`` holds one value per answer variable, ``given`` one per `given` (the
+    earlier exercise's answer, carried forward), ``outcomes`` what the student's function did
+    on the exercise's hidden inputs (`course.keys.Hidden`), if it has them.
 
-    The public check is called on the answers and the given (an earlier exercise's answer,
-    carried forward); an exercise with hidden cases is correct only if they pass too. A check
-    that raises is "error". The statuses are those of `STATUSES`.
+    The public check judges first; an exercise with hidden cases is correct only if they pass
+    too, and its message then says what held and what did not. A check that raises is
+    "error". Whether the exercise can be judged at all (its notebook handed in, its cells run,
+    its variables defined) is the grader's to decide (`course.grade`).
     """
-    hidden = hidden or {}
-    verdicts = {}
-    for e in EXERCISES:
-        if e.notebook not in values:
-            verdicts[e.id] = ("missing", f"{e.notebook} was not handed in")
-            continue
-        names = values[e.notebook]
-        absent = [name for name in e.answers if name not in names]
-        if absent:
-            verdicts[e.id] = ("not attempted",
-                              f"not attempted yet: the notebook defines no {', '.join(absent)}")
-            continue
-        given = [values.get(exercise(source).notebook, {}).get(exercise(source).answers[0])
-                 for _, source in e.given]
-        try:
-            verdict = e.check(*(names[name] for name in e.answers), *given)
-            status, message = verdict.status, " ".join(verdict.message.split())
-        except Exception as error:                       # a broken answer must not stop grading
-            status, message = "error", (f"the check raised {type(error).__name__}: "
-                                        f"{' '.join(str(error).split())}")
-        if e.hidden is not None and status == "correct":
-            failed = e.hidden.judge(hidden.get(e.id))
-            if failed:
-                status, message = "wrong", f"{message}; but {failed}"
-        verdicts[e.id] = (status, message)
-    return verdicts
+    try:
+        verdict = e.check(*answers, *given)
+        status, message = verdict.status, " ".join(verdict.message.split())
+    except Exception as error:                       # a broken answer must not stop grading
+        return "error", (f"the check raised {type(error).__name__}: "
+                         f"{' '.join(str(error).split())}")
+    if e.hidden is not None and status == "correct":
+        failed, total = e.hidden.judge(outcomes)
+        if failed:
+            what, problem = failed[0]
+            status, message = "wrong", (f"{e.hidden.checked}: right; hidden cases: {len(failed)} "
+                                        f"of {total} wrong; the first, {what}: {problem}")
+    return status, message
 
 
 STATUSES = ("correct", "wrong", "not attempted", "error", "missing")

@@ -24,18 +24,22 @@ sandbox can start here and --no-sandbox was not given).
 """
 
 import argparse
+import ast
 import csv
 import io
 import os
+import re
 import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
+import nbformat
 import numpy as np
 
 from . import edition, intake, sandbox, values
-from .exercises import EXERCISES, STATUSES, exercise, judge
+from .exercises import EXERCISES, STATUSES, exercise, exercises_of, judge
 from .notebooks import NOTEBOOKS, Parser, UsageError, packages, run, write_atomic
 
 MESSAGE = 600
@@ -43,22 +47,34 @@ MESSAGE = 600
 
 
 class Replay:
-    """The student's function as it ran in the sandbox: called on one of its hidden inputs,
-    it gives what the student's function gave there (or raises what it raised). The public
-    check of the exercise can then try it on the homework's examples, which are among them."""
+    """The student's function as it ran in the sandbox: called on one of the inputs it ran on
+    there, it gives what the student's function gave (or raises what it raised). The public
+    check of the exercise can then try it on its own inputs, which are among them.
 
-    def __init__(self, name, inputs, outcomes):
+    ``inputs`` may hold a `course.sandbox.Variable`: ``variables`` gives its value, as the
+    notebook exported it."""
+
+    def __init__(self, name, inputs, outcomes, variables=None):
         self.__name__ = name
-        self._runs = list(zip(inputs, outcomes))
+        variables = variables or {}
+        self._runs = [(variables.get(x.name) if isinstance(x, sandbox.Variable) else x, outcome)
+                      for x, outcome in zip(inputs, outcomes)]
 
     def __call__(self, M):
-        M = np.asarray(M)
         for given, outcome in self._runs:
-            if np.shape(given) == M.shape and np.array_equal(given, M):
+            if given is not None and _same(given, M):
                 if "value" in outcome:
                     return outcome["value"]
                 raise RuntimeError(outcome.get("raised", "did not finish in time"))
         raise RuntimeError("this input was not among those run in the sandbox")
+
+
+def _same(a, b):
+    try:
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return a.shape == b.shape and np.array_equal(a, b)
 
 
 def _one_line(text, limit=MESSAGE):
@@ -74,58 +90,172 @@ def _decoded(data):
     return value
 
 
+MISSING_MODULE = re.compile(r"No module named '([\w.]+)'")
+
+
+def missing_package(text):
+    """The package a "No module named 'X'" in ``text`` names (its top-level name), or None."""
+    found = MISSING_MODULE.search(str(text))
+    return found.group(1).split(".")[0] if found else None
+
+
+class Handed:
+    """One notebook of a student as graded: what its run gave, read strictly, and where each
+    of its cells stands (under which heading, in which exercise's section)."""
+
+    def __init__(self, text, result, exercises):
+        self.result = result
+        self.values, self.unreadable, self.outcomes = {}, {}, {}
+        for variable, data in result.values.items():
+            try:
+                self.values[variable] = _decoded(data)
+            except ValueError as error:
+                self.unreadable[variable] = _one_line(error)
+        for e in exercises:
+            if e.hidden is not None and e.hidden.function in result.calls:
+                self.outcomes[e.id] = [self._outcome(o) for o in result.calls[e.hidden.function]]
+                if isinstance(self.values.get(e.hidden.function), values.Function):
+                    self.values[e.hidden.function] = Replay(
+                        e.hidden.function, e.hidden.inputs(), self.outcomes[e.id], self.values)
+        self.cells = _cells(text)
+
+    @staticmethod
+    def _outcome(outcome):
+        if isinstance(outcome, dict) and "value" in outcome:
+            try:
+                return {"value": _decoded(outcome["value"])}
+            except ValueError as error:
+                return {"raised": f"a result the grader cannot read: {error}"}
+        return outcome if isinstance(outcome, dict) else {"raised": "?"}
+
+    def raised(self, e=None):
+        """``(where, error)`` of the first cell that raised, of exercise ``e``'s own cells if
+        given (its section, or a cell that assigns one of its answers); None if none did."""
+        for index, error in self.result.errors:
+            cell = self.cells[index] if index < len(self.cells) else None
+            if cell is None:
+                continue
+            if e is None or cell.section == e.id or set(e.answers) & cell.assigns:
+                return f"the cell `{cell.first}` under “{cell.heading}”", error
+        return None
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A code cell as the grader reads it: its first line, the heading it is under, the
+    exercise whose section it is in (None: no exercise's), the names it assigns."""
+
+    first: str
+    heading: str
+    section: str | None
+    assigns: frozenset
+
+
+EXERCISE_HEADING = re.compile(r"^###\s+Exercise\s+(\d+\.\d+)")
+
+
+def _cells(text):
+    """The notebook's cells as `Cell` (markdown cells as None), in order; [] if unreadable."""
+    try:
+        nb = nbformat.reads(text, as_version=4)
+    except Exception:                                    # the runner said why already
+        return []
+    cells, heading, section = [], "the top of the notebook", None
+    for cell in nb.cells:
+        lines = [line.strip() for line in cell.source.splitlines() if line.strip()]
+        if cell.cell_type == "markdown":
+            headings = [line for line in lines if re.match(r"#{1,3}\s", line)]
+            if headings:
+                heading = headings[-1].lstrip("#").strip()
+                found = EXERCISE_HEADING.match(headings[-1])
+                section = found.group(1) if found else None
+            cells.append(None)
+            continue
+        cells.append(Cell(_one_line(lines[0] if lines else "", 80), _one_line(heading, 100),
+                          section, _assigned(cell.source)))
+    return cells
+
+
+def _assigned(source):
+    """The names a cell's code assigns or defines at its top level (empty if it does not parse)."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return frozenset()
+    names = set()
+    for node in tree.body:
+        targets = node.targets if isinstance(node, ast.Assign) else \
+            [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else []
+        for target in targets:
+            names |= {n.id for n in ast.walk(target) if isinstance(n, ast.Name)}
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+    return frozenset(names)
+
+
 def grade_student(student, release, library, limits, use_sandbox):
     """``{exercise id: (status, message)}`` for one `course.intake.Student`."""
     names = [n for n in release.notebooks if n in student.notebooks]
     mine = [e for e in EXERCISES if e.notebook in release.notebooks]
-    exports = {n: [a for e in mine if e.notebook == n for a in e.answers] for n in names}
-    calls = {}
+    exports, calls = {n: [] for n in names}, {}
     for e in mine:
-        if e.hidden is not None and e.notebook in names:
-            calls.setdefault(e.notebook, []).append((e.hidden.function, e.hidden.inputs()))
+        if e.notebook in names:
+            exports[e.notebook] += e.answers
+            if e.hidden is not None:
+                exports[e.notebook] += e.hidden.variables
+                calls.setdefault(e.notebook, []).append((e.hidden.function, e.hidden.inputs()))
     results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
                                     library, limits, sandbox=use_sandbox) if names else {}
-    found, unreadable, hidden = {}, {}, {}
-    for name, result in results.items():
-        if not result.ran:
-            continue
-        found[name] = {}
-        for variable, data in result.values.items():
-            try:
-                found[name][variable] = _decoded(data)
-            except ValueError as error:
-                unreadable[variable] = _one_line(error)
-        for e in mine:
-            if e.hidden is None or e.notebook != name or e.hidden.function not in result.calls:
-                continue
-            outcomes = []
-            for outcome in result.calls[e.hidden.function]:
-                if isinstance(outcome, dict) and "value" in outcome:
-                    try:
-                        outcome = {"value": _decoded(outcome["value"])}
-                    except ValueError as error:
-                        outcome = {"raised": f"a result the grader cannot read: {error}"}
-                outcomes.append(outcome if isinstance(outcome, dict) else {"raised": "?"})
-            hidden[e.id] = outcomes
-            if isinstance(found[name].get(e.hidden.function), values.Function):
-                found[name][e.hidden.function] = Replay(e.hidden.function, e.hidden.inputs(),
-                                                        outcomes)
-    verdicts = judge(found, hidden)
-    for e in mine:
-        result = results.get(e.notebook)
-        if e.notebook not in student.notebooks:
-            refused = [p for p in student.problems  # refused, not merely absent
-                       if e.notebook in p and p != f"{e.notebook}: not found"]
-            verdicts[e.id] = (("error", refused[0]) if refused else
-                              ("missing", f"{e.notebook} was not handed in"))
-        elif result is not None and not result.ran:
-            verdicts[e.id] = ("error", f"{e.notebook}: {result.why}")
-        else:
-            bad = [a for a in e.answers if a in unreadable]
-            if bad:
-                verdicts[e.id] = ("error", f"{bad[0]} could not be read: {unreadable[bad[0]]}")
-    return {e.id: (status if status in STATUSES else "error", _one_line(message))
-            for e in mine for status, message in [verdicts[e.id]]}
+    handed = {n: Handed(student.notebooks[n], results[n], exercises_of(n)) for n in names}
+    return {e.id: _final(*verdict(e, student, handed), release) for e in mine}
+
+
+def verdict(e, student, handed):
+    """``(status, message)`` of exercise ``e``: the one place that decides "missing" and
+    "error" (the notebook was not handed in, was refused, stopped, or the exercise's own cell
+    raised, or what it needs was never defined because a cell raised), then judges it."""
+    if e.notebook not in handed:
+        refused = [p for p in student.problems  # refused, not merely absent
+                   if e.notebook in p and p != f"{e.notebook}: not found"]
+        return ("error", refused[0]) if refused else ("missing", f"{e.notebook} was not handed in")
+    notebook = handed[e.notebook]
+    if not notebook.result.ran:
+        return "error", f"{e.notebook}: {notebook.result.why}"
+    own = notebook.raised(e)
+    if own:
+        return "error", f"{own[0]} raised {own[1]}"
+    bad = [a for a in e.answers if a in notebook.unreadable]
+    if bad:
+        return "error", f"{bad[0]} could not be read: {notebook.unreadable[bad[0]]}"
+    absent = [a for a in e.answers if a not in notebook.values]
+    if absent:
+        return _undefined(absent[0], notebook)
+    given = []
+    for _, source in e.given:
+        earlier, name = handed.get(exercise(source).notebook), exercise(source).answers[0]
+        if earlier is not None and name not in earlier.values and earlier.raised():
+            return _undefined(name, earlier)
+        given.append(earlier.values.get(name) if earlier else None)
+    return judge(e, [notebook.values[a] for a in e.answers], given, notebook.outcomes.get(e.id))
+
+
+def _undefined(name, notebook):
+    """The verdict when ``name`` is not defined in ``notebook``: an error if a cell raised."""
+    first = notebook.raised()
+    if first:
+        return "error", f"{name} was never defined: {first[0]} raised {first[1]}"
+    return "not attempted", f"not attempted yet: the notebook defines no {name}"
+
+
+def _final(status, message, release):
+    """The verdict as the gradebook keeps it: a known status, one line, and a package the
+    release does not have named as such (an error, whatever the check said)."""
+    package = missing_package(message)
+    if package:
+        status, message = "error", (f"{package} is not part of the {release.name} release's "
+                                    f"environment: grading runs only the packages it installs "
+                                    f"(its environment.txt); {message}")
+    return (status if status in STATUSES else "error"), _one_line(message)
 
 
 def gradebook(grades, ids, sandboxed):

@@ -14,6 +14,8 @@ import numpy as np
 
 import quatlib as ql
 
+from .sandbox import Variable
+
 # --- how the key writes things --------------------------------------------------------------
 
 
@@ -54,6 +56,17 @@ def key_sum_of_terms():
     return terms, sp.expand(sum(terms))
 
 
+def key_least_pivot_term():
+    import sympy as sp
+    return (sp.Integer(1),)
+
+
+def show_least_pivot_term(least):
+    return (f"<p><strong>{esc(least)}</strong>: the four terms are 4q_p² ≥ 0 and sum to 4, so "
+            "the largest is at least their mean, 1; the eight third-turns (all four terms 1) "
+            "reach it.</p>")
+
+
 def show_sum_of_terms(terms, total):
     import sympy as sp
     return (f"<p>${' + '.join(f'({sp.latex(x)})' for x in terms)} = {sp.latex(total)}$: the "
@@ -81,6 +94,23 @@ def show_orthogonal(products):
             f"{'every product is exactly the identity' if identity else 'NOT ALL I'}.</p>")
 
 
+def key_determinants():
+    return (ql.det_exact(ql.cube_rotations()),)
+
+
+def show_determinants(dets):
+    return f"<p>det M = +1 for each of the {len(dets)}: {esc(', '.join(map(str, dets)))}.</p>"
+
+
+def key_kinds():
+    return (list(ql.cube_kinds()),)
+
+
+def show_kinds(kinds):
+    counts = ", ".join(f"{kinds.count(k)} {k}" for k in ql.KINDS)
+    return (f"<p>In quatlib's order: {esc(counts)} (the names in the table above).</p>")
+
+
 def key_by_hand():
     from .checks.homework import M_HAND
     return (ql.from_matrix(M_HAND),)
@@ -94,10 +124,11 @@ def show_by_hand(q_hand):
 
 
 def key_pivots():
-    return (np.argmax(ql.pivot_terms(ql.cube_rotations()), axis=1),)
+    terms = ql.pivot_terms(ql.cube_rotations())
+    return terms, np.argmax(terms, axis=1)
 
 
-def show_pivots(pivots):
+def show_pivots(terms, pivots):
     groups = [f"{c}: {', '.join(str(n) for n in range(24) if pivots[n] == p)}"
               for p, c in enumerate(ql.COMPONENTS)]
     return "<p>" + "<br>".join(esc(g) for g in groups) + "</p>"
@@ -128,58 +159,45 @@ def show_all_quaternions(e23, q24):
 
 @dataclass(frozen=True)
 class Hidden:
-    """Cases a student never saw, for a function they wrote: ``function`` is its variable
-    in the notebook; ``cases()`` gives ``(description, input)`` pairs, each input one call;
-    `judge` says in words which kind of case failed, never the expected value."""
+    """Cases a student never saw, for a function they wrote: ``function`` is its variable in
+    the notebook; ``cases()`` gives ``(description, input)`` pairs, each input one call, and
+    ``judge_one(returned, input)`` says in words what is wrong with what the function returned
+    (None: right). The function is also called on ``public()``'s inputs and on the notebook's
+    ``variables``, which the exercise's public check tries it on (`course.grade` replays them
+    to the check); only the cases count here. ``checked`` says what the public check tried, for
+    the verdict's words."""
 
     function: str
     cases: Callable
+    judge_one: Callable
+    public: Callable = tuple
+    variables: tuple = ()
+    checked: str = "its public check"
 
     def inputs(self):
-        return [x for _, x in self.cases()]
+        """Every input to call the function on, in order: the cases, the public check's
+        inputs, then a `Variable` for each of ``variables``."""
+        return ([x for _, x in self.cases()] + [x for _, x in self.public()]
+                + [Variable(name) for name in self.variables])
 
     def judge(self, outcomes):
-        """None if every case passed, else what failed, in one line. ``outcomes`` holds, per
-        case, ``{"value": q}``, ``{"raised": "TypeError: ..."}`` or ``{"timeout": True}``; None
-        if the cases could not be run."""
+        """``(failed, total)``: ``failed`` holds ``(description, what is wrong)`` for each case
+        that failed, in order. ``outcomes`` holds, per input of `inputs`, ``{"value": q}``,
+        ``{"raised": "TypeError: ..."}`` or ``{"timeout": True}``; None if they could not be
+        run (then every case failed)."""
         cases = self.cases()
-        if outcomes is None or len(outcomes) != len(cases):
-            return f"its hidden cases could not be run on {self.function}"
-        failed = [(what, problem) for (what, M), outcome in zip(cases, outcomes)
-                  for problem in [_judge_e23(M, outcome)] if problem]
-        if not failed:
-            return None
-        what, problem = failed[0]
-        return (f"{len(failed)} of the {len(cases)} hidden cases of {self.function} fail; the "
-                f"first, {what}: {problem}")
+        if outcomes is None or len(outcomes) != len(self.inputs()):
+            return [(what, "it could not be run") for what, _ in cases], len(cases)
+        failed = [(what, problem) for (what, x), outcome in zip(cases, outcomes)
+                  for problem in [self._problem(x, outcome)] if problem]
+        return failed, len(cases)
 
-
-def _judge_e23(M, outcome):
-    """What is wrong with one outcome of e23 on M (one matrix or a stack), in words; None if right."""
-    if "timeout" in outcome:
-        return "it did not finish in time"
-    if "raised" in outcome:
-        return f"it raised {outcome['raised'][:80]}"
-    expected = ql.from_matrix(M)
-    try:
-        q = np.asarray(outcome.get("value"), dtype=float)
-    except (TypeError, ValueError):
-        return "it returned something that is not numbers"
-    if q.shape != expected.shape:
-        return f"it returned shape {q.shape}, not {expected.shape}"
-    if not np.isfinite(q).all():
-        return "it returned NaN or infinity (a division by zero?)"
-    for q1, e1 in zip(q.reshape(-1, 4), expected.reshape(-1, 4)):
-        if np.abs(q1 - e1).max() <= 1e-6:
-            continue
-        if np.abs(q1 + e1).max() <= 1e-6:
-            return "right up to sign: E.2.3 takes the pivot's root positive"
-        if np.abs(np.abs(q1) - np.abs(e1)).max() <= 1e-6:
-            c = ql.COMPONENTS[int(np.flatnonzero(np.sign(q1) != np.sign(e1))[0])]
-            return f"the sign of {c} is wrong"
-        c = ql.COMPONENTS[int(np.argmax(np.abs(np.abs(q1) - np.abs(e1))))]
-        return f"{c} is wrong by more than rounding (is the pivot the largest term?)"
-    return None
+    def _problem(self, x, outcome):
+        if "timeout" in outcome:
+            return "it did not finish in time"
+        if "raised" in outcome:
+            return f"it raised {outcome['raised'][:80]}"
+        return self.judge_one(outcome.get("value"), x)
 
 
 def _e23_cases():
@@ -203,16 +221,32 @@ def _e23_cases():
     return cases
 
 
-HIDDEN_E23 = Hidden("e23", _e23_cases)
+def _hidden_e23():
+    from .checks.homework import drawn_cases, judge_e23
+    return Hidden("e23", _e23_cases, judge_e23, drawn_cases, ("cube",),
+                  "the two worked examples, the check's own rotations and your 24")
+
+
+HIDDEN_E23 = _hidden_e23()
 """Exercise 3.4's hidden cases: random rotations, rotations 1e-9 short of and past a half-turn
 about face, edge, diagonal and random axes, the homework's Example ① and Example E-4 as
-printed (so that the public check can try them on what the student's function gave), the 24
-in another order, and a stack."""
+printed, the 24 in another order, and a stack; judged as the public check judges (`judge_e23`).
+The function also runs on the public check's own draws and on the notebook's ``cube``, so that
+the grader can replay the public check."""
 
 
 def key_failing():
     cube = ql.cube_rotations()
     return ([n for n, M in enumerate(cube) if 1 + np.trace(M) == 0],)    # 4q_s² = 0
+
+
+def key_pivot_failing():
+    return ([],)
+
+
+def show_pivot_failing(pivot_fails):
+    return ("<p><strong>None</strong>: the largest E-42 term is at least 1 for every rotation "
+            "(exercise 1.2), so E.2.3 divides by 4q_p ≥ 2.</p>")
 
 
 def key_sign_flips():

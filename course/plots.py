@@ -29,12 +29,13 @@ def small_title(ax, title):
         ax.set_title(textwrap.fill(title, 20), fontsize="small")
 
 
-def style_pivot_bars(bars, terms):
+def style_pivot_bars(bars, terms, pivot=None):
     """Style the four bars of the E-42 ``terms`` of one rotation: the pivot's solid with a
-    black edge, those that tie with it but lose the tie (ties go to the first) hatched, the
-    rest pale. Bars already styled are restyled (the live demo reuses them)."""
+    black edge, those that tie with it but lose the tie hatched, the rest pale. The pivot is
+    ``pivot`` (0-3) if given, else the largest term (ties: the first). Bars already styled are
+    restyled (the live demo reuses them)."""
     terms = np.asarray(terms, dtype=float)
-    p = int(np.flatnonzero(terms == terms.max())[0])        # the largest; ties: the first
+    p = int(np.flatnonzero(terms == terms.max())[0]) if pivot is None else int(pivot)
     for r, bar in enumerate(bars):
         pivot, tie = r == p, r != p and terms[r] == terms[p]
         bar.set_linewidth(1.5 if pivot else 0)
@@ -43,23 +44,25 @@ def style_pivot_bars(bars, terms):
     return p
 
 
-def plot_terms(ax, terms, *, title=None):
-    """Bar chart of the four E-42 terms of one rotation, the pivot highlighted: the largest
-    (ties: the first) solid with a black edge, those that tie with it but lose the tie
-    hatched, the rest pale.
+def plot_terms(ax, terms, *, pivot=None, title=None):
+    """Bar chart of the four E-42 terms of one rotation, the pivot highlighted: solid with a
+    black edge, those that tie with it but lose the tie hatched, the rest pale.
 
     Parameters
     ----------
     ax : matplotlib Axes
     terms : array_like, shape (4,)
         ``4q_s², 4q_i², 4q_j², 4q_k²`` of one rotation, as you computed them (E-42).
+    pivot : int, optional
+        The pivot to draw solid, 0-3 (q_s to q_k); by default the largest term (ties: the
+        first).
     """
     terms = np.asarray(terms, dtype=float)
     if terms.shape != (4,) or not np.isfinite(terms).all():
         raise ValueError(f"plot_terms draws the four E-42 terms of one matrix, four finite "
                          f"numbers; got shape {terms.shape}")
     bars = ax.bar(range(4), terms, color=COMPONENT_COLORS, edgecolor="black", linewidth=0)
-    style_pivot_bars(bars, terms)
+    style_pivot_bars(bars, terms, pivot)
     ax.bar_label(bars, fmt="%.3g", fontsize="x-small")
     ax.set(xticks=range(4), xticklabels=TERM_LABELS, ylim=(0, 4.6), yticks=range(5))
     ax.tick_params(labelsize="x-small")
@@ -188,8 +191,77 @@ def plot_opk_errors(ax, offsets, errors, *, locked=None):
     return ax
 
 
+def _pivot_number(p):
+    """A pivot as 0-3, from 0-3 or "q_s" ... "q_k"; None if it is neither."""
+    if isinstance(p, str):
+        return COMPONENTS.index(p) if p in COMPONENTS else None
+    try:
+        return int(p) if int(p) == p and 0 <= p < 4 else None
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
+def your_terms(terms, pivots):
+    """Bar charts of your E-42 terms of each of your matrices (exercise 3.2), with the pivot you
+    chose for each drawn solid: a Figure, or None, saying why, while ``terms`` and ``pivots``
+    are not yet numbers of one shape (n, 4) and n pivots. It draws what you computed, as you
+    computed it: a wrong term or pivot shows as it is."""
+    from matplotlib.figure import Figure
+
+    try:
+        terms = np.asarray(terms, dtype=float)
+        pivots = [_pivot_number(p) for p in pivots]
+    except (TypeError, ValueError):
+        terms, pivots = None, []
+    if terms is None or terms.ndim != 2 or terms.shape[1] != 4 or len(pivots) != len(terms) \
+            or None in pivots or not np.isfinite(terms).all() or not 0 < len(terms) <= 48:
+        print("nothing to draw yet: your terms (n, 4) and pivots of exercise 3.2 come first")
+        return None
+    rows = -(-len(terms) // 6)
+    fig = Figure(figsize=(12, 2.4 * rows), layout="constrained")
+    axs = fig.subplots(rows, 6, sharex=True, sharey=True, squeeze=False)
+    for n, ax in enumerate(axs.flat):
+        if n < len(terms):
+            plot_terms(ax, terms[n], pivot=pivots[n], title=f"your matrix {n}")
+        else:
+            ax.set_axis_off()
+    return fig
+
+
+def your_sweep(e23, axis, *, step=0.5):
+    """The four terms 4q_p² of what your ``e23`` gives along a full turn about ``axis``, 0° to
+    360° every ``step`` degrees (one call, on a stack): a Figure, or None, saying why, when
+    e23 is not there yet or does not give one q per matrix."""
+    from matplotlib.figure import Figure
+
+    from quatlib.quaternion import from_axis_angle, to_matrix
+
+    if not callable(e23):
+        print("nothing to draw yet: your function e23 of exercise 3.4 comes first")
+        return None
+    angles = np.radians(np.arange(0, 360 + step / 2, step))
+    matrices = to_matrix(from_axis_angle(axis, angles))
+    try:
+        q = np.asarray(e23(matrices), dtype=float)
+    except Exception as error:                           # your function, any error
+        print(f"nothing to draw: e23 on a stack of {len(angles)} rotations raised "
+              f"{type(error).__name__}: {' '.join(str(error).split())[:80]}")
+        return None
+    if q.shape != (len(angles), 4):
+        print(f"nothing to draw: e23 on a stack of {len(angles)} rotations gave shape {q.shape}, "
+              f"not ({len(angles)}, 4)")
+        return None
+    fig = Figure(figsize=(9, 4.5), layout="constrained")
+    ax = fig.subplots()
+    with np.errstate(all="ignore"):
+        plot_terms_vs_angle(ax, angles, np.nan_to_num(4 * q ** 2, nan=0, posinf=5, neginf=0))
+    ax.set_title("4q² of what your e23 gives, along a full turn")
+    return fig
+
+
 def show(fig, alt):
-    """Display ``fig`` in the notebook with the alt text ``alt``, then close it.
+    """Display ``fig`` in the notebook with the alt text ``alt``, then close it; ``fig`` None
+    (what `your_terms` and `your_sweep` give when there is nothing to draw yet) shows nothing.
 
     ``alt`` is one sentence saying what the figure shows, for readers who cannot see it
     (a screen reader, a text-only export). It is stored in the output's metadata,
@@ -199,6 +271,8 @@ def show(fig, alt):
     """
     from matplotlib.figure import Figure
 
+    if fig is None:
+        return
     if not isinstance(fig, Figure):
         raise ValueError(f"expected fig to be a matplotlib Figure; got {type(fig).__name__}")
     if not isinstance(alt, str) or not alt.strip() or "\n" in alt or not alt.rstrip().endswith("."):

@@ -75,7 +75,8 @@ from pathlib import Path
 
 from course import values as _values
 
-__all__ = ["Limits", "NotebookResult", "SandboxUnavailable", "check_sandbox", "run_notebooks"]
+__all__ = ["Limits", "NotebookResult", "SandboxUnavailable", "Variable", "check_sandbox",
+           "run_notebooks"]
 
 HERE = Path(__file__).resolve().parent
 RUNNER = HERE / "sandbox_runner.py"
@@ -140,12 +141,16 @@ class NotebookResult:
     Attributes
     ----------
     ran : bool
-        The notebook ran top to bottom without an error.
+        The notebook ran to its end (a cell that raised did not stop it).
     why : str or None
-        If not, one line saying why.
+        If not, one line saying why (its time was up, the kernel died, ...).
+    errors : tuple
+        ``(cell index, "ZeroDivisionError: ...")`` for each cell that raised, the index
+        among all the notebook's cells.
     values : dict
-        ``{name: encoded value or None}`` (None: the notebook does not define it); empty if
-        the kernel could not be asked (timeout, output cap, kernel died).
+        ``{name: encoded value}`` for each exported name the notebook defines (a name it does
+        not define is absent); empty if the kernel could not be asked (timeout, output cap,
+        kernel died).
     calls : dict
         ``{function name: [{"value": encoded} | {"raised": "TypeError: ..."} |
         {"timeout": True}, ...]}``, one entry per input.
@@ -158,10 +163,23 @@ class NotebookResult:
 
     ran: bool
     why: str | None
+    errors: tuple = ()
     values: dict = field(default_factory=dict)
     calls: dict = field(default_factory=dict)
     executed: str | None = None
     sandboxed: bool = True
+
+
+@dataclass(frozen=True)
+class Variable:
+    """An input of a call (see :func:`run_notebooks`) that is the value of a variable of the
+    notebook, e.g. the student's ``cube``, rather than a value given here."""
+
+    name: str
+
+
+def _call_input(x):
+    return {"variable": x.name} if isinstance(x, Variable) else {"value": _values.encode(x)}
 
 
 class SandboxUnavailable(RuntimeError):
@@ -416,7 +434,8 @@ def run_notebooks(notebooks, exports, calls, library, limits=Limits(), *, sandbo
     calls : dict
         ``{notebook name: [(function name, [input, ...]), ...]}``: after that notebook's
         exports, call the function on each input (any value :func:`course.values.encode`
-        takes, e.g. numpy arrays), one call at a time, within the notebook's deadline.
+        takes, e.g. numpy arrays, or a `Variable` of the notebook), one call at a time,
+        within the notebook's deadline.
     library : path
         A folder of Python packages the notebooks import; mounted read-only, first on
         PYTHONPATH.
@@ -443,7 +462,7 @@ def run_notebooks(notebooks, exports, calls, library, limits=Limits(), *, sandbo
     job = {
         "notebooks": [[name, text] for name, text in notebooks],
         "exports": {name: list(exports.get(name, [])) for name in names},
-        "calls": {name: [[function, [_values.encode(x) for x in inputs]]
+        "calls": {name: [[function, [_call_input(x) for x in inputs]]
                          for function, inputs in calls.get(name, [])] for name in names},
         "timeout": float(limits.timeout), "startup_timeout": STARTUP_TIMEOUT,
         "output": int(limits.output), "keep_executed": bool(keep_executed),
@@ -642,7 +661,7 @@ def _results(names, exports, calls, out, err, status, ended, limits, total, cap,
             last = [x for x in err.strip().splitlines() if x.strip()]
             detail = last[-1][:200] if last else f"exit status {status}"
             why = f"the run ended before this notebook reported ({detail})"
-        results[name] = NotebookResult(False, why, {}, {}, None, sandboxed=sandbox)
+        results[name] = NotebookResult(False, why, sandboxed=sandbox)
     return results
 
 
@@ -680,7 +699,7 @@ def _one_line(text, limit=300):
 
 
 def _check_record(record, export_names, call_counts, limits, keep_executed, sandbox):
-    expected = {"notebook", "ran", "why", "values", "calls", "executed"}
+    expected = {"notebook", "ran", "why", "errors", "values", "calls", "executed"}
     if set(record) != expected:
         raise ValueError(f"its fields are {sorted(record)[:10]}")
     ran, why = record["ran"], record["why"]
@@ -690,11 +709,15 @@ def _check_record(record, export_names, call_counts, limits, keep_executed, sand
         why = _one_line(why)
     if ran != (why is None):
         raise ValueError("ran and why disagree")
+    errors = record["errors"]
+    if type(errors) is not list or not all(
+            type(e) is dict and set(e) == {"cell", "error"} and type(e["cell"]) is int
+            and e["cell"] >= 0 for e in errors):
+        raise ValueError("errors is not a list of cells that raised")
+    errors = tuple((e["cell"], _one_line(e["error"])) for e in errors)
     values = record["values"]
     if type(values) is not dict or not set(values) <= set(export_names):
         raise ValueError("values is not an object of the exported names")
-    if values:
-        values = {name: values.get(name) for name in export_names}
     results = record["calls"]
     if type(results) is not dict:
         raise ValueError("calls is not an object")
@@ -711,7 +734,7 @@ def _check_record(record, export_names, call_counts, limits, keep_executed, sand
             raise ValueError("executed is not a notebook text")
         if len(executed) > limits.output:
             executed = None
-    return NotebookResult(ran, why, values, checked, executed, sandboxed=sandbox)
+    return NotebookResult(ran, why, errors, values, checked, executed, sandboxed=sandbox)
 
 
 def _check_call(entry):

@@ -9,7 +9,7 @@ Contract
 
     {"notebooks": [[name, notebook text], ...],       # run in this order
      "exports": {name: [variable, ...]},
-     "calls": {name: [[function, [encoded input, ...]], ...]},
+     "calls": {name: [[function, [input, ...]], ...]},
      "timeout": seconds per notebook, "startup_timeout": seconds to start a kernel,
      "output": bytes of cell output kept per notebook, "keep_executed": bool,
      "drop_to": [uid, gid] or null, "own_pid_namespace": bool,
@@ -20,11 +20,17 @@ For each notebook, in order, in one fresh kernel each, with ``scratch/work`` as 
 directory for all of them, the runner writes one line of JSON to its standard output::
 
     {"notebook": name, "ran": bool, "why": str or null,
-     "values": {variable: encoded value or null}, "calls": {function: [result, ...]},
+     "errors": [{"cell": index, "error": "ZeroDivisionError: ..."}, ...],
+     "values": {variable: encoded value}, "calls": {function: [result, ...]},
      "executed": notebook JSON text or null}
 
-where a call's result is ``{"value": encoded}``, ``{"raised": "TypeError: ..."}`` or
-``{"timeout": true}``. Nothing else is written there: the kernels' own standard output goes
+where a call's input is ``{"value": encoded}`` or ``{"variable": name}`` (the value of that
+variable of the notebook), and its result ``{"value": encoded}``, ``{"raised": "TypeError:
+..."}`` or ``{"timeout": true}``. A cell that raises does not stop the notebook: like "Run
+All" with errors allowed, the next cells run, and ``errors`` lists each cell that raised (its
+index among the notebook's cells, markdown included); ``ran`` is false, with ``why``, only
+when the notebook stopped (its time was up, the kernel died or printed too much, or the
+notebook could not be read). Nothing else is written there: the kernels' own standard output goes
 to /dev/null, their standard error to the runner's. Values are encoded by the harness cells
 that the runner sends to the kernel after the notebook's own cells (with values.py, see its
 docstring); they are never part of the executed notebook.
@@ -82,7 +88,7 @@ def main(job_path):
             record = run_one(job, name, text, work)
         except Exception as error:  # the runner's own failure: still one line per notebook
             record = {"notebook": name, "ran": False,
-                      "why": f"the runner failed: {one_line(error)}",
+                      "why": f"the runner failed: {one_line(error)}", "errors": [],
                       "values": {}, "calls": {}, "executed": None}
         write_line(record)
         kill_leftovers(job.get("own_pid_namespace", False))
@@ -147,8 +153,8 @@ def one_line(error, limit=300):
 
 
 def run_one(job, name, text, work):
-    record = {"notebook": name, "ran": False, "why": None, "values": {}, "calls": {},
-              "executed": None}
+    record = {"notebook": name, "ran": False, "why": None, "errors": [], "values": {},
+              "calls": {}, "executed": None}
     try:
         nb = _nbformat.reads(text, as_version=4)
         _nbformat.validate(nb)
@@ -201,20 +207,17 @@ def run_one(job, name, text, work):
         stopped = None  # why the kernel can take no more requests: "timeout" or a reason
         harness(client, nb, PREAMBLE.format(cap=int(job["output"]), code=OUTPUT_EXIT),
                 deadline)
-        code_number = 0
         for index, cell in enumerate(nb.cells):
             if cell.cell_type != "code":
                 continue
-            code_number += 1
             if time.monotonic() >= deadline:
                 stopped = "timeout"
                 break
             try:
                 client.execute_cell(cell, index)
-            except CellExecutionError as error:
-                record["why"] = (f"code cell {code_number} raised "
-                                 f"{error.ename}: {' '.join(str(error.evalue).split())}")[:300]
-                break
+            except CellExecutionError as error:     # as "Run All" with errors allowed: go on
+                text = f"{error.ename}: {' '.join(str(error.evalue).split())}"
+                record["errors"].append({"cell": index, "error": text[:300]})
             except CellTimeoutError:
                 stopped = "timeout"
                 break
@@ -234,12 +237,11 @@ def run_one(job, name, text, work):
             record["why"] = limit if stopped == "timeout" else stopped
         for function, inputs in job["calls"].get(name, []):
             results = record["calls"].setdefault(function, [])
-            for encoded_input in inputs:
+            for given in inputs:
                 if stopped is None and time.monotonic() >= deadline:
                     stopped = "timeout"
                 if stopped is None:
-                    outcome = harness(client, nb, call_code(job, function, encoded_input),
-                                      deadline)
+                    outcome = harness(client, nb, call_code(job, function, given), deadline)
                     if isinstance(outcome, dict) and len(outcome) == 1 and (
                             "value" in outcome or "raised" in outcome):
                         results.append(outcome)
@@ -366,15 +368,21 @@ finally:
 def export_code(job, name):
     names = job["exports"].get(name, [])
     body = (f"    names = json.loads({json.dumps(names)!r})\n"
-            "    result = {'values': {n: values.encode(namespace[n]) if n in namespace "
-            "else None for n in names}}")
+            "    result = {'values': {n: values.encode(namespace[n]) for n in names "
+            "if n in namespace}}")
     return LOADER.format(fn="_course_export_harness", path=job["values"], body=body,
                          nonce=_NONCE)
 
 
-def call_code(job, function, encoded_input):
+def call_code(job, function, given):
+    """The harness cell that calls ``function`` on one input: ``{"value": encoded}``, or
+    ``{"variable": name}`` for the value of a variable of the notebook."""
+    if "variable" in given:
+        argument = f"    argument = namespace.get({str(given['variable'])!r})\n"
+    else:
+        argument = f"    argument = values.decode(json.loads({json.dumps(given['value'])!r}))\n"
     body = (f"    function = namespace.get({function!r})\n"
-            f"    argument = values.decode(json.loads({json.dumps(encoded_input)!r}))\n"
+            + argument +
             "    if function is None:\n"
             f"        result = {{'raised': {('NameError: name ' + repr(function) + ' is not defined')!r}}}\n"
             "    else:\n"

@@ -27,17 +27,19 @@ THIRD_TURNS = [n for n, kind in enumerate(ql.cube_kinds()) if kind == "third-tur
 SIGNS = {n: tuple(np.sign(Q[n]).astype(int)) for n in THIRD_TURNS}
 
 
-def on_cube(check):
+def on_cube(check, name=None):
     """``check(answer, cube)`` with the 24 as the student's own matrices."""
     def judged(answer):
         return check(answer, CUBE)
-    judged.__name__ = check.__name__
+    judged.__name__ = name or check.__name__
     return judged
 
 
 def quaternion(M, q):
-    """Exercise 3.4's check on one matrix, 24 times the student's, with a right e23."""
-    return hw.check_all_quaternions(ql.from_matrix, [q] * 24, np.array([M] * 24))
+    """What the checks say of q as the E.2.3 quaternion of M (as worked by hand, exercise 3.1's
+    tolerance), as a verdict."""
+    problem = hw.diagnose(hw._quaternions(q, (4,)), np.asarray(M, dtype=float))
+    return checks.wrong(problem) if problem else checks.correct("R(q) = M")
 
 
 def terms_and_total(terms, total=4):
@@ -46,7 +48,13 @@ def terms_and_total(terms, total=4):
 
 check_24 = hw.check_24
 check_orthogonal = on_cube(hw.check_orthogonal)
-check_pivots = on_cube(hw.check_pivots)
+TERMS24 = ql.pivot_terms(CUBE)
+check_pivots = on_cube(lambda pivots, cube: hw.check_pivots(TERMS24, pivots, cube), "pivots")
+check_terms = on_cube(lambda terms, cube: hw.check_pivots(terms, PIVOTS, cube), "terms")
+check_least = hw.check_least_pivot_term
+check_dets = on_cube(hw.check_determinants)
+check_kinds = on_cube(hw.check_kinds)
+check_pivot_failing = on_cube(hw.check_pivot_failing)
 check_four_way_ties = on_cube(hw.check_four_way_ties)
 check_failing = on_cube(hw.check_failing)
 check_all_quaternions = on_cube(lambda q24, cube: hw.check_all_quaternions(ql.from_matrix, q24,
@@ -59,6 +67,16 @@ def replaced(a, index, value):
     a = np.array(a, dtype=object if isinstance(value, str) else np.result_type(np.asarray(a), value))
     a[index] = value
     return a
+
+
+def flipping(*items):
+    """An e23 right everywhere but on items of a stack of 24, whose sign it flips."""
+    def e23(M):
+        q = ql.from_matrix(M)
+        if np.shape(M) == (24, 3, 3):
+            q[list(items)] *= -1
+        return q
+    return e23
 
 
 def with_sign(signs, n, r, value):
@@ -135,8 +153,7 @@ CASES = {
     "MMt: NaN": (check_orthogonal, [replaced(MMT, (9, 2, 2), np.nan)], "wrong",
                  "product 9 has an entry that is NaN or infinite"),
     # notebook 03, step 3
-    "q: correct": (quaternion, [CUBE[18], Q[18]], "correct",
-                   "correct: all 24: R(q) = M, each with its pivot component positive"),
+    "q: correct": (quaternion, [CUBE[18], Q[18]], "correct", "correct: R(q) = M"),
     "q: rounded by hand": (quaternion, [CUBE[18], [0, 0.707, 0.707, 0]], "correct",
                            "correct"),
     "q: exact sympy": (quaternion, [CUBE[1], ql.explain(CUBE[1]).q], "correct",
@@ -160,12 +177,21 @@ CASES = {
     "q: a wrong sign": (quaternion, [EXAMPLE_1, [0.5, -0.5, -0.5, 0.5]], "wrong",
                         "the sign of q_k is wrong: it comes from the E-43 relation that pairs q_k "
                         "with the pivot"),
-    "q: shape": (quaternion, [EXAMPLE_1, [1, 0, 0]], "wrong",
+    "q: a column": (quaternion, [CUBE[18], Q[18][:, None]], "correct", "correct"),
+    "q: a sympy column": (quaternion, [CUBE[18], sp.Matrix([0, sp.sqrt(2) / 2, sp.sqrt(2) / 2,
+                                                            0])], "correct", "correct"),
+    "q: shape": (check_all_quaternions, [Q[:, :3]], "wrong",
                  "expected q = (q_s, q_i, q_j, q_k) for each of your 24 matrices, shape (24, 4); got shape (24, 3)"),
     "q: all 24": (check_all_quaternions, [Q], "correct",
-                  "correct: all 24: R(q) = M, each with its pivot component positive"),
-    "q: 2 of 24": (check_all_quaternions, [Q * np.where(np.isin(np.arange(24), [3, 9]),
-                                                                -1, 1)[:, None]], "wrong",
+                  "correct: e23 gives the homework's q on both examples and is right on every "
+                  "rotation the check drew and on a stack; q24 = e23(cube): all 24 give R(q) = "
+                  "M, each pivot component positive"),
+    "q: columns": (check_all_quaternions, [Q[:, :, None]], "correct", "correct"),
+    "q: not e23(cube)": (check_all_quaternions, [Q * np.where(np.isin(np.arange(24), [3, 9]),
+                                                              -1, 1)[:, None]], "wrong",
+                         "q24 is not e23(cube), your function on your matrices"),
+    "q: 2 of 24": (lambda q24: hw.check_all_quaternions(flipping(3, 9), q24, CUBE),
+                   [flipping(3, 9)(CUBE)], "wrong",
                    "2 of your 24 are wrong; the first, item 3: right up to sign"),
     "q_hand: correct": (hw.check_quaternion_by_hand, [Q[18]], "correct", "correct"),
     "q_hand: rounded to 2 places": (hw.check_quaternion_by_hand, [[0, 0.71, 0.71, 0]], "wrong",
@@ -175,7 +201,57 @@ CASES = {
                            "right up to sign: E.2.3 takes the pivot's root positive"),
     "q24: a list of sympy.Quaternions": (check_all_quaternions,
                                          [[sp.Quaternion(*map(sp.nsimplify, q)) for q in Q]],
-                                         "correct", "correct: all 24"),
+                                         "correct", "correct: e23 gives the homework's q"),
+    # notebook 01: the least pivot term
+    "least: 1": (check_least, [1], "correct", "correct: four terms 4 q_p², none negative"),
+    "least: sympy": (check_least, [sp.Integer(4) / 4], "correct", "correct"),
+    "least: 1.0": (check_least, [np.float64(1.0)], "correct", "correct"),
+    "least: 0": (check_least, [0], "wrong", "if the largest term were 0, all four would be 0 "
+                                           "or less"),
+    "least: negative": (check_least, [-1], "wrong", "none is negative"),
+    "least: 4": (check_least, [4], "wrong", "the largest term can be less than 4"),
+    "least: 2": (check_least, [2.0], "wrong", "the largest term can be less than 2"),
+    "least: text": (check_least, ["one"], "wrong", "expected one number; got str 'one'"),
+    "least: NaN": (check_least, [np.nan], "wrong", "expected one number"),
+    # notebook 02: det M and the kinds
+    "dets: exact": (check_dets, [ql.det_exact(CUBE)], "correct",
+                    "correct: det M of each of your 24, exactly (integer arithmetic)"),
+    "dets: floats": (check_dets, [np.linalg.det(CUBE)], "correct", "to rounding"),
+    "dets: a list": (check_dets, [[1] * 24], "correct", "exactly"),
+    "dets: one wrong": (check_dets, [[1] * 23 + [-1]], "wrong",
+                        "det 23 is not det M of your matrix 23"),
+    "dets: shape": (check_dets, [[1] * 3], "wrong", "expected 24 numbers, det M of each"),
+    "kinds: correct": (check_kinds, [list(ql.cube_kinds())], "correct",
+                       "correct: 1 identity, 6 quarter-turn, 3 face half-turn, 8 third-turn, "
+                       "6 edge half-turn"),
+    "kinds: any case, face quarter-turn": (check_kinds, [[k.upper().replace("QUARTER-TURN",
+                                                                            "face quarter turn")
+                                                          for k in ql.cube_kinds()]],
+                                           "correct", "correct"),
+    "kinds: a numpy array": (check_kinds, [np.array(ql.cube_kinds())], "correct", "correct"),
+    "kinds: a face half-turn for an edge": (check_kinds, [replaced(list(ql.cube_kinds()), 18,
+                                                                   "face half-turn")], "wrong",
+                                            "matrix 18 is no face half-turn: a face half-turn "
+                                            "keeps one axis where it is"),
+    "kinds: unknown": (check_kinds, [replaced(list(ql.cube_kinds()), 2, "spin")], "wrong",
+                       "kind 2 is str 'spin': expected one of 'identity'"),
+    "kinds: too few": (check_kinds, [["identity"]], "wrong", "expected 24 kinds"),
+    # notebook 03: with the pivot
+    "pivot fails: none": (check_pivot_failing, [[]], "correct",
+                          "correct: the largest E-42 term of each of your 24 is at least 1, so "
+                          "E.2.3 divides by 2 or more"),
+    "pivot fails: an empty array": (check_pivot_failing, [np.array([])], "correct", "correct"),
+    "pivot fails: the half-turns": (check_pivot_failing, [HALF_TURNS], "wrong",
+                                    "matrix 7 does not fail: its largest E-42 term is 4, so "
+                                    "E.2.3 divides by 4q_p = 4"),
+    "pivot fails: text": (check_pivot_failing, ["none"], "wrong", "expected a list of matrix"),
+    # notebook 03: the terms of 3.2
+    "terms: correct": (check_terms, [TERMS24], "correct", "correct: q_s for 15"),
+    "terms: lists": (check_terms, [TERMS24.tolist()], "correct", "correct"),
+    "terms: one wrong": (check_terms, [replaced(TERMS24, (5, 2), 9)], "wrong",
+                         "terms[5, 2] is not 4q_j² = 1 − m11 + m22 − m33 of your matrix 5"),
+    "terms: shape": (check_terms, [TERMS24[:, :3]], "wrong",
+                     "expected the four E-42 terms of each of your 24 matrices, shape (24, 4)"),
     # notebook 03: pivots
     "pivots: correct": (check_pivots, [PIVOTS], "correct",
                         "correct: q_s for 15, q_i for 5, q_j for 3, q_k for 1"),
@@ -247,6 +323,7 @@ CASES = {
 ANSWER_SETS = {check_failing: HALF_TURNS, check_four_way_ties: THIRD_TURNS}
 
 
+
 @pytest.mark.parametrize("check, args, status, message", CASES.values(), ids=CASES.keys())
 def test_messages_are_one_line(check, args, status, message):
     """One line, no repr of a matrix."""
@@ -279,7 +356,7 @@ def test_hints_come_on_request_or_on_a_repeat():
 
 
 def test_check_refuses_unknown_exercises_and_wrong_arity():
-    with pytest.raises(ValueError, match="expected an exercise id, one of 1.1, 2.1"):
+    with pytest.raises(ValueError, match="expected an exercise id, one of 1.1, 1.2, 2.1"):
         checks.check("9.9", None)
     with pytest.raises(ValueError, match="exercise 3.1 takes 1 answer"):
         checks.check("3.1", None, None)
@@ -292,10 +369,12 @@ def test_verdict(check, args, status, message):
     assert verdict.status == status
     assert message in repr(verdict)
     assert verdict.ok == (status == "correct")
+    assert verdict.message.startswith("correct") == (status == "correct")
 
 
 @pytest.mark.parametrize("check", [terms_and_total, check_24, check_orthogonal, check_pivots,
-                                   check_four_way_ties, check_failing,
+                                   check_terms, check_least, check_dets, check_kinds,
+                                   check_four_way_ties, check_failing, check_pivot_failing,
                                    after_due.check_sign_flips], ids=lambda f: f.__name__)
 @pytest.mark.parametrize("answer", [None, ...], ids=["None", "Ellipsis"])
 def test_unattempted_is_not_a_failure(check, answer):
@@ -313,8 +392,10 @@ def test_unattempted_quaternion():
 
 
 def test_the_students_own_matrices_missing_is_not_attempted():
-    for check in (hw.check_pivots, hw.check_failing, hw.check_four_way_ties):
-        verdict = check([0], None)
+    for check, answer in ((hw.check_failing, [0]), (hw.check_four_way_ties, {}),
+                          (hw.check_pivot_failing, []), (hw.check_kinds, []),
+                          (hw.check_determinants, [1])):
+        verdict = check(answer, None)
         assert verdict.status == "not attempted" and "exercise 2.1" in verdict.message
 
 
@@ -324,7 +405,7 @@ def test_an_item_of_the_students_24_that_is_no_rotation_is_not_judged():
     mine[7] = np.diag([1, 1, -1])
     expected = [n for n in HALF_TURNS if n != 7]
     verdict = hw.check_failing(expected, mine)
-    assert verdict.ok and "not judged: your matrix 7, no rotation" in verdict.message
+    assert verdict.ok and "not judged: your matrix 7, no rotation of the cube" in verdict.message
     assert hw.check_failing(expected + [7], mine).ok
 
 
@@ -332,8 +413,8 @@ def test_a_2_1_of_few_rotations_judges_nothing():
     """3.x are judged on the student's 24; a few non-rotations are skipped, but a list that
     is mostly no rotation (or not 24) judges nothing: 3.x cannot be right on nothing."""
     for cube in (np.zeros((1, 3, 3)), -CUBE, CUBE[:20]):
-        for check, answer in ((hw.check_failing, []), (hw.check_pivots, [0] * len(cube)),
-                              (hw.check_four_way_ties, {})):
+        for check, answer in ((hw.check_failing, []), (hw.check_four_way_ties, {}),
+                              (hw.check_pivot_failing, [])):
             verdict = check(answer, cube)
             assert verdict.status == "wrong" and "judged on your 24" in verdict.message
     assert hw.check_orthogonal(np.zeros((1, 3, 3)), np.zeros((1, 3, 3))).status == "wrong"
