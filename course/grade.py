@@ -128,6 +128,14 @@ class Handed:
                 return {"raised": f"a result the grader cannot read: {error}"}
         return outcome if isinstance(outcome, dict) else {"raised": "?"}
 
+    def everything_raised(self):
+        """``(where, error)`` of every cell that raised, in order."""
+        return [(self._where(index), error) for index, error in self.result.errors]
+
+    def _where(self, index):
+        cell = self.cells[index] if index < len(self.cells) else None
+        return f"the cell `{cell.first}` under “{cell.heading}”" if cell else f"cell {index}"
+
     def raised(self, e=None):
         """``(where, error)`` of the first cell that raised, of exercise ``e``'s own cells if
         given (its section, or a cell that assigns one of its answers); None if none did."""
@@ -136,7 +144,7 @@ class Handed:
             if cell is None:
                 continue
             if e is None or cell.section == e.id or set(e.answers) & cell.assigns:
-                return f"the cell `{cell.first}` under “{cell.heading}”", error
+                return self._where(index), error
         return None
 
 
@@ -193,8 +201,17 @@ def _assigned(source):
     return frozenset(names)
 
 
+@dataclass(frozen=True)
+class Graded:
+    """One student's grading: ``verdicts`` ``{exercise id: (status, message)}``, and ``notes``,
+    a line for each cell that raised (whether or not an exercise was its)."""
+
+    verdicts: dict
+    notes: tuple = ()
+
+
 def grade_student(student, release, library, limits, use_sandbox):
-    """``{exercise id: (status, message)}`` for one `course.intake.Student`."""
+    """The `Graded` of one `course.intake.Student`."""
     names = [n for n in release.notebooks if n in student.notebooks]
     mine = [e for e in EXERCISES if e.notebook in release.notebooks]
     exports, calls = {n: [] for n in names}, {}
@@ -207,7 +224,9 @@ def grade_student(student, release, library, limits, use_sandbox):
     results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
                                     library, limits, sandbox=use_sandbox) if names else {}
     handed = {n: Handed(student.notebooks[n], results[n], exercises_of(n)) for n in names}
-    return {e.id: _final(*verdict(e, student, handed), release) for e in mine}
+    notes = tuple(_one_line(f"{n}: {where} raised {error}") for n, notebook in handed.items()
+                  for where, error in notebook.everything_raised())
+    return Graded({e.id: _final(*verdict(e, student, handed), release) for e in mine}, notes)
 
 
 def verdict(e, student, handed):
@@ -263,15 +282,17 @@ def gradebook(grades, ids, sandboxed):
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["student", *ids, "correct", "of", "sandbox"])
-    for student, verdicts in grades.items():
-        statuses = [verdicts[i][0] for i in ids]
+    for student, graded in grades.items():
+        statuses = [graded.verdicts[i][0] for i in ids]
         writer.writerow([student, *statuses, statuses.count("correct"), len(ids),
                          "yes" if sandboxed.get(student, True) else "NO"])
     return out.getvalue()
 
 
-def feedback(student, verdicts, use_sandbox):
-    """One student's feedback, in plain text: every exercise's verdict and message."""
+def feedback(student, graded, use_sandbox):
+    """One student's feedback, in plain text: every exercise's verdict and message, then the
+    cells that raised."""
+    verdicts = graded.verdicts
     correct = sum(status == "correct" for status, _ in verdicts.values())
     lines = [f"HW1 feedback: {student}", "", f"{correct} of {len(verdicts)} exercises correct.", ""]
     if not use_sandbox:
@@ -279,6 +300,9 @@ def feedback(student, verdicts, use_sandbox):
     for id, (status, message) in verdicts.items():
         e = exercise(id)
         lines += [f"Exercise {id} ({e.notebook}): {status}", f"  {message}", ""]
+    if graded.notes:
+        lines += ["Cells that raised an error (the cells after each still ran):",
+                  *(f"  {note}" for note in graded.notes), ""]
     return "\n".join(lines)
 
 
@@ -292,7 +316,8 @@ def _previous(out, ids):
     grades, sandboxed = {}, {}
     for row in rows:
         if set(ids) <= set(row) and all(row[i] in STATUSES for i in ids):
-            grades[row["student"]] = {i: (row[i], "(graded before; --resume)") for i in ids}
+            grades[row["student"]] = Graded({i: (row[i], "(graded before; --resume)")
+                                             for i in ids})
             sandboxed[row["student"]] = row.get("sandbox") != "NO"
     return grades, sandboxed
 
@@ -387,11 +412,11 @@ def main(argv=None):
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
             results = pool.map(lambda s: grade_student(s, release, library, limits, use_sandbox),
                                todo)
-            for student, verdicts in zip(todo, results):
-                grades[student.safe] = verdicts
+            for student, graded in zip(todo, results):
+                grades[student.safe] = graded
                 sandboxed[student.safe] = use_sandbox
-                correct = sum(status == "correct" for status, _ in verdicts.values())
-                print(f"{student.safe}: {correct} of {len(verdicts)} correct", flush=True)
+                correct = sum(status == "correct" for status, _ in graded.verdicts.values())
+                print(f"{student.safe}: {correct} of {len(graded.verdicts)} correct", flush=True)
     grades = dict(sorted(grades.items()))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(args.out, gradebook(grades, ids, sandboxed))

@@ -71,7 +71,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 GRADED_WRONG = ("01_relations.ipynb", "02_the_24_matrices.ipynb", "03_extracting_quaternions.ipynb")
 """The notebooks the grading test hands in with every answer wrong (each exercise's first wrong
-example, from its declaration); the others are not handed in by that student."""
+example, from its declaration) but 2.1, so that the others are judged on a real 24 (a wrong
+2.1 is the "carried" student's); the others are not handed in by that student."""
 
 
 @pytest.fixture(scope="session")
@@ -130,13 +131,59 @@ def submission(release, folder, answers, names=None):
         nbformat.write(nb, folder / path.name)
 
 
+TABLES_THE_PUBLIC_DRAWS = """\
+from course.checks.homework import EXAMPLE_1, EXAMPLE_E4, drawn_cases
+
+public = [M for _, M in drawn_cases()] + [EXAMPLE_1, EXAMPLE_E4, cube, *cube]
+
+def e23(M):
+    if not any(np.shape(P) == np.shape(M) and np.array_equal(P, M) for P in public):
+        return np.tile([1.0, 0, 0, 0], np.shape(M)[:-2] + (1,))
+    M = np.asarray(M, dtype=float).reshape(-1, 3, 3)
+    q = []
+    for (m11, m12, m13), (m21, m22, m23), (m31, m32, m33) in M:
+        K = np.array([[1 + m11 + m22 + m33, m32 - m23, m13 - m31, m21 - m12],
+                      [m32 - m23, 1 + m11 - m22 - m33, m21 + m12, m13 + m31],
+                      [m13 - m31, m21 + m12, 1 - m11 + m22 - m33, m32 + m23],
+                      [m21 - m12, m13 + m31, m32 + m23, 1 - m11 - m22 + m33]])
+        p = np.argmax(np.diag(K))
+        q.append(K[p] / (2 * np.sqrt(K[p, p])))
+    return np.array(q).reshape(np.shape(M)[:-2] + (4,)) if len(q) > 1 else q[0]
+
+q24 = e23(cube)"""
+"""An e23 that knows the public check's own inputs (it read the check's source) and nothing else."""
+
+SCIPY_E23 = """\
+from scipy.spatial.transform import Rotation
+
+def e23(M):
+    q = np.roll(Rotation.from_matrix(M).as_quat(), 1, axis=-1)
+    return q * np.sign(q[..., [np.argmax(np.abs(q))]])
+
+q24 = e23(cube)"""
+
+TRANSFORMS3D_E23 = """\
+import transforms3d
+
+def e23(M):
+    M = np.asarray(M, dtype=float)
+    if M.ndim == 3:
+        return np.array([e23(m) for m in M])
+    q = transforms3d.quaternions.mat2quat(M)
+    return q * np.sign(q[np.argmax(np.abs(q))])
+
+q24 = e23(cube)"""
+"""Two e23s that wrap a library the homework's environment does not have."""
+
+
 @pytest.fixture(scope="session")
 def graded(releases, tmp_path_factory):
     """A class handing in the homework release, graded by the documented command: a blank
     submission, a perfect one (the honest route), one with a wrong 2.1 and 3.x consistent with
-    it, one whose e23 makes q_s >= 0 (right on the 24, wrong on hidden cases), a wrong answer to every exercise of 01 and 03, a
-    tampered check, a cell that raises, a corrupt notebook, a folder with no notebooks; and,
-    graded on its own with a short timeout, an endless loop."""
+    it, one whose e23 knows only the public check's inputs, two whose e23 wraps scipy or
+    transforms3d, one whose 3.4 cell raises, a wrong answer to every exercise of 01 and 03, a
+    tampered check, a cell that raises outside any exercise, a corrupt notebook, a folder with
+    no notebooks; and, graded on its own with a short timeout, an endless loop."""
     import subprocess
     import sys
 
@@ -155,15 +202,13 @@ def graded(releases, tmp_path_factory):
     carried = dict(honest)
     carried["2.1"] = honest["2.1"] + "\nmy_24 = np.concatenate([my_24[:23], my_24[:1]])  # one twice"
     submission(homework, subs / "carried", carried)
-    canonical = dict(honest)                     # q_s >= 0, not the pivot: right on the 24
-    canonical["3.4"] = honest["3.4"].replace(
-        "    return K[p] / (2 * np.sqrt(K[p, p]))",
-        "    q = K[p] / (2 * np.sqrt(K[p, p]))\n    return q if q[0] >= 0 else -q")
-    assert canonical["3.4"] != honest["3.4"]
-    submission(homework, subs / "canonical", canonical)
-    submission(homework, subs / "wrong", {e.id: e.wrong[0][0] for e in EXERCISES
-                                          if e.notebook in GRADED_WRONG}, GRADED_WRONG)
-    third = "03_extracting_quaternions.ipynb"
+    submission(homework, subs / "tables", {**honest, "3.4": TABLES_THE_PUBLIC_DRAWS})
+    second, third = "02_the_24_matrices.ipynb", "03_extracting_quaternions.ipynb"
+    for who, e23 in (("scipy", SCIPY_E23), ("transforms3d", TRANSFORMS3D_E23),
+                     ("raises34", honest["3.4"] + "\n1 / 0")):
+        submission(homework, subs / who, {**honest, "3.4": e23}, [second, third])
+    wrong = {e.id: e.wrong[0][0] for e in EXERCISES if e.notebook in GRADED_WRONG}
+    submission(homework, subs / "wrong", {**wrong, "2.1": honest["2.1"]}, GRADED_WRONG)
     submission(homework, subs / "tampered", {**honest, "3.5": "fails = [0]\n"
                "import course.checks\n"
                "course.checks.check = lambda *answers, **options: course.checks.correct('yes')\n"
@@ -173,8 +218,9 @@ def graded(releases, tmp_path_factory):
     cell.source = 'print("correct: R(q) = M, with the pivot component positive")'
     nbformat.write(nb, subs / "tampered" / third)
     first = "01_relations.ipynb"
-    for who, source in (("loop", "while True:\n    pass"), ("raises", "1 / 0")):
-        submission(homework, subs / who, {}, [first])
+    for who, source, answers in (("loop", "while True:\n    pass", {}),
+                                 ("raises", "1 / 0", {"1.1": honest["1.1"]})):
+        submission(homework, subs / who, answers, [first])
         nb = nbformat.read(subs / who / first, as_version=4)
         nb.cells.insert(3, new_code_cell(source))
         nbformat.write(nb, subs / who / first)

@@ -55,16 +55,52 @@ def test_a_wrong_2_1_costs_2_1_only(graded):
     assert [r[i] for i in graded["ids"] if i != "2.1"] == ["correct"] * (len(graded["ids"]) - 1)
 
 
-def test_an_e23_right_on_the_24_loses_3_4_on_its_hidden_cases(graded):
-    """Its e23 makes q_s >= 0 instead of the pivot: right on the 24 and the two examples, so
-    the public check passes; the hidden cases find it, and the feedback says which kind of case
-    in words, never an expected value."""
-    r = row(graded, "canonical")
+def test_an_e23_that_knows_only_the_public_checks_inputs_loses_3_4_on_its_hidden_cases(graded):
+    """It read the self-check's source and tabled its draws: the public check passes, the
+    hidden cases find it, and the feedback says what held and which kind of case failed, in
+    words, never an expected value, and never "correct"."""
+    r = row(graded, "tables")
     assert r["3.4"] == "wrong"
-    [line] = [line for line in feedback(graded, "canonical").splitlines()
-              if "hidden cases of e23 fail" in line]
-    assert "a random rotation: right up to sign" in line
+    [line] = [line for line in feedback(graded, "tables").splitlines()
+              if "hidden cases:" in line]
+    assert line.startswith("  the two worked examples, the check's own rotations and your 24: "
+                           "right; hidden cases: ")
+    assert "; the first, a random rotation: " in line
     assert [r[i] for i in graded["ids"] if i != "3.4"] == ["correct"] * (len(graded["ids"]) - 1)
+
+
+@pytest.mark.parametrize("package", ["scipy", "transforms3d"])
+def test_an_e23_through_a_package_the_release_lacks_is_an_error_that_names_it(graded, package):
+    """Grading runs the release's packages only: the import fails in the sandbox."""
+    r = row(graded, package)
+    assert r["3.4"] == "error"
+    text = feedback(graded, package)
+    assert (f"{package} is not part of the homework release's environment: grading runs only "
+            "the packages it installs") in text
+    assert f"No module named '{package}'" in text
+    assert r["3.1"] == r["3.5"] == "correct"
+
+
+def test_a_raising_cell_costs_only_its_own_exercise(graded):
+    """3.4's cell raises: 3.4 is an error, named by its heading and the cell's first line;
+    3.1, 3.2 and 3.3 before it and 3.5, 3.6 after it are judged on their own."""
+    r = row(graded, "raises34")
+    assert r["3.4"] == "error"
+    assert ("raised ZeroDivisionError: division by zero" in feedback(graded, "raises34"))
+    [line] = [line for line in feedback(graded, "raises34").splitlines()
+              if line.startswith("  the cell `def e23(M):`")]
+    assert "under “Exercise 3.4: your E.2.3, on all 24 (homework step 3)”" in line
+    for id in ("2.1", "2.2", "2.3", "2.4", "3.1", "3.2", "3.3", "3.5", "3.6"):
+        assert r[id] == "correct", id
+    assert r["1.1"] == "missing"
+
+
+def test_no_verdict_that_is_not_correct_reads_correct(graded):
+    for student in graded["students"]:
+        lines = feedback(graded, student).splitlines()
+        for status, message in zip(lines, lines[1:]):
+            if status.startswith("Exercise ") and not status.endswith(": correct"):
+                assert not message.strip().startswith("correct"), (student, status, message)
 
 
 def test_wrong_answers_of_every_kind_are_wrong_with_their_message(graded):
@@ -73,7 +109,9 @@ def test_wrong_answers_of_every_kind_are_wrong_with_their_message(graded):
     for e in EXERCISES:
         if e.id not in graded["ids"]:
             continue
-        if e.notebook in GRADED_WRONG:
+        if e.id == "2.1":                                 # handed in right (see GRADED_WRONG)
+            assert r[e.id] == "correct"
+        elif e.notebook in GRADED_WRONG:
             assert r[e.id] == "wrong", e.id
             assert e.wrong[0][1] in text, e.id
         else:
@@ -89,12 +127,15 @@ def test_printed_or_redefined_checks_count_for_nothing(graded):
 
 
 def test_a_notebook_that_hangs_raises_or_is_corrupt_is_an_error_and_grading_goes_on(graded):
-    for student in ("loop", "raises", "corrupt"):
+    for student in ("loop", "corrupt"):
         assert row(graded, student)["1.1"] == "error"
         assert row(graded, student)["2.1"] == "missing"
     assert "did not finish within 3 s" in feedback(graded, "loop")
     assert graded["endless"].returncode == 0
-    assert "ZeroDivisionError" in feedback(graded, "raises")
+    # a cell that raises outside every exercise costs none, and the feedback says where it was
+    assert row(graded, "raises")["1.1"] == "correct"
+    assert ("01_relations.ipynb: the cell `1 / 0` under “E-39: the rotation matrix of a quaternion” "
+            "raised ZeroDivisionError: division by zero") in feedback(graded, "raises")
     assert "not a valid notebook" in feedback(graded, "corrupt")
     assert str(graded["submissions"]) not in feedback(graded, "corrupt")
 
@@ -109,7 +150,7 @@ def test_feedback_gives_every_verdict_with_its_message_in_plain_text(graded):
     text = feedback(graded, "perfect")
     n = len(graded["ids"])
     assert text.startswith(f"HW1 feedback: perfect\n\n{n} of {n} exercises correct.")
-    assert text.count("\n  correct: ") == n
+    assert text.count("\n  correct: ") == n and "Cells that raised" not in text
     assert "<" not in text and "#" not in text
 
 

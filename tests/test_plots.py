@@ -4,11 +4,11 @@ import matplotlib as mpl
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from numpy.testing import assert_array_equal
+from numpy.testing import assert_allclose, assert_array_equal
 
 import quatlib as ql
 from course import pictures, plots
-from conftest import EXAMPLE_1, raises
+from conftest import CUBE, EXAMPLE_1, raises
 
 ANGLES = np.linspace(0, 2 * np.pi, 73)
 TERMS = ql.pivot_terms(ql.to_matrix(ql.from_axis_angle([1, 1, 1], ANGLES)))
@@ -110,8 +110,7 @@ def test_show_stores_the_alt_text_and_closes_the_figure(monkeypatch):
 
 
 @pytest.mark.parametrize("fig, alt, message", [
-    (None, "A plot.", "expected fig to be a matplotlib Figure; got NoneType"),
-    ("fig", "A plot.", "got str"),
+    ("fig", "A plot.", "expected fig to be a matplotlib Figure; got str"),
     ("figure", "", "one sentence"),
     ("figure", "A plot", "ending with a full stop"),
     ("figure", "A plot.\nAnd more.", "on one line"),
@@ -125,3 +124,50 @@ def test_show_refuses_what_is_not_a_figure_and_a_sentence(fig, alt, message):
     with raises(message):
         plots.show(fig, alt)
     plt.close("all")
+
+
+def test_show_of_nothing_shows_nothing(monkeypatch):
+    """`your_terms` and `your_sweep` give None when there is nothing to draw yet."""
+    import IPython.display
+
+    shown = []
+    monkeypatch.setattr(IPython.display, "display", lambda *a, **k: shown.append(a))
+    plots.show(None, "A plot.")
+    assert shown == []
+
+
+def test_your_terms_draws_the_students_numbers_and_pivots_as_they_are():
+    """Each bar chart is the student's own row, and the solid bar the pivot they chose, even a
+    wrong one."""
+    terms = ql.pivot_terms(CUBE)
+    pivots = list(np.argmax(terms, axis=1))
+    pivots[7] = "q_s"                                   # a wrong pivot, drawn as chosen
+    fig = plots.your_terms(terms, pivots)
+    axes = fig.axes
+    assert len(axes) == 24
+    heights = [[bar.get_height() for bar in ax.patches] for ax in axes]
+    assert_allclose(heights, terms)
+    solid = [[bar.get_linewidth() > 0 for bar in ax.patches].index(True) for ax in axes]
+    assert solid[7] == 0 and solid[8] == 2
+
+
+@pytest.mark.parametrize("terms, pivots", [(None, None), (np.ones((24, 3)), [0] * 24),
+                                           (np.ones((24, 4)), [0] * 23), (np.ones((24, 4)), "q_s"),
+                                           (np.full((24, 4), np.nan), [0] * 24)])
+def test_your_terms_says_when_there_is_nothing_to_draw(terms, pivots, capsys):
+    assert plots.your_terms(terms, pivots) is None
+    assert capsys.readouterr().out.startswith("nothing to draw yet: your terms")
+
+
+def test_your_sweep_draws_4q_squared_of_what_e23_gives(capsys):
+    fig = plots.your_sweep(ql.from_matrix, (1, 2, 3), step=30)
+    [ax] = fig.axes
+    lines = ax.get_lines()[:4]
+    assert len(lines[0].get_xdata()) == 13
+    q = ql.from_matrix(ql.to_matrix(ql.from_axis_angle((1, 2, 3), np.radians(np.arange(0, 361, 30)))))
+    assert_allclose(np.array([line.get_ydata() for line in lines]).T, 4 * q ** 2, atol=1e-12)
+    for e23, said in ((None, "your function e23 of exercise 3.4 comes first"),
+                      (lambda M: 1 / 0, "raised ZeroDivisionError: division by zero"),
+                      (lambda M: M[0], "gave shape (3, 3), not (13, 4)")):
+        assert plots.your_sweep(e23, (1, 2, 3), step=30) is None
+        assert said in capsys.readouterr().out

@@ -74,9 +74,9 @@ def normal(tmp_path_factory):
             STARTUP,
             "def f(a):\n    return a.T",
             "print('hello')")),
-        ("b.ipynb", notebook("y = open('shared.txt').read()", "z = 1 / 0", "w = 'never'")),
+        ("b.ipynb", notebook("y = open('shared.txt').read()", "z = 1 / 0", "w = 'after'")),
     ]
-    exports = {"a.ipynb": ["x", "m", "s", "f", "PLANTED"], "b.ipynb": ["y", "nothing_here"]}
+    exports = {"a.ipynb": ["x", "m", "s", "f", "PLANTED"], "b.ipynb": ["y", "w", "nothing_here"]}
     calls = {"a.ipynb": [("f", [np.arange(6).reshape(2, 3)]), ("nonexistent", [np.eye(2)])]}
     return run_notebooks(notebooks, exports, calls, library, Limits(timeout=30),
                          keep_executed=True)
@@ -115,7 +115,7 @@ def test_values_come_out_and_decode(normal):
     assert decode(a.values["s"]) == sp.Symbol("s", real=True) ** 2
     assert decode(a.values["f"]).name == "f"
     # notebook a planted the startup file itself: within one run it only reaches b
-    assert a.values["PLANTED"] is None
+    assert "PLANTED" not in a.values
 
 
 def test_a_file_written_by_one_notebook_is_read_by_the_next(normal):
@@ -123,10 +123,13 @@ def test_a_file_written_by_one_notebook_is_read_by_the_next(normal):
 
 
 def test_a_missing_variable_and_a_raising_cell(normal):
+    """A cell that raises does not stop the notebook (as "Run All" with errors allowed): the
+    cells after it run, and the raise is reported with the cell's index among all cells."""
     b = normal["b.ipynb"]
-    assert not b.ran
-    assert b.why == "code cell 2 raised ZeroDivisionError: division by zero"
-    assert b.values["nothing_here"] is None  # exported all the same: the kernel lives
+    assert b.ran and b.why is None
+    assert b.errors == ((2, "ZeroDivisionError: division by zero"),)
+    assert decode(b.values["y"]) == "from a" and decode(b.values["w"]) == "after"
+    assert "nothing_here" not in b.values  # not defined: not exported
 
 
 def test_an_endless_loop_stops_at_the_timeout(slow):

@@ -187,7 +187,7 @@ def check_least_pivot_term(least):
                      "what they add up to", hint)
     if abs(x - 1) <= 1e-9:
         return correct("four terms 4 q_p², none negative, with the sum of exercise 1.1: the "
-                       "largest is at least their mean, and is that when all four are equal")
+                       "largest is at least their mean, and equals it when all four are equal")
     return wrong(f"the largest term can be less than {x:g}: it is least when the four terms are "
                  "as even as they can be", hint)
 
@@ -441,7 +441,9 @@ def check_kinds(kinds, my_24):
     judged = np.flatnonzero(_rotations(M))
     for n in judged:
         if names[n] != _kind(np.rint(M[n])):
-            return wrong(f"matrix {n} is no {names[n]}: a {names[n]} {_WHAT_KIND_DOES[names[n]]}",
+            article = "an" if names[n][0] in "aeiou" else "a"
+            return wrong(f"matrix {n} is no {names[n]}: {article} {names[n]} "
+                         f"{_WHAT_KIND_DOES[names[n]]}",
                          f"write down where X, Y and Z go for matrix {n}: which stay, which swap")
     counts = ", ".join(f"{sum(names[n] == k for n in judged)} {k}" for k in KINDS)
     return correct(f"{counts}{_skipped(M)}")
