@@ -3,9 +3,11 @@
     python -m course.edition OUTDIR [--release homework|after-due]     (default: homework)
 
 The **homework** release is what the students get when HW1 is set: notebooks 01-03, the
-homework's four steps, and a library that answers none of their exercises (no E.2.3, no list
-of the 24, no explain of a matrix, no answer keys); the homework's two worked examples come as
-their stored steps. The **after-due** release adds notebooks 04, 06 and 07 and the whole of
+homework's four steps, and a library that answers none of their exercises. It gives the
+homework's given, the relations of E-42 and E-43 (for numbers and in sympy), R(q) and the
+rest listed in `RELEASES`; algorithm E.2.3 itself (choosing the pivot, its root, the three
+divisions) is the student's to write, and the release has no list of the 24, no explain of a
+matrix and no answer keys; the homework's two worked examples come as their stored steps. The **after-due** release adds notebooks 04, 06 and 07 and the whole of
 quatlib, whose exercises use it. Each is made of whole modules, from the list in `RELEASES`,
 with its own environment.txt (only what its notebooks import), a pyproject.toml that installs
 just those modules, and a README that says what the release holds and what you may use.
@@ -88,10 +90,15 @@ RELEASES = {
         "`ql.symbolic.pivot_formulas(p)`; the same written once for numbers: "
         "`quatlib.relations`\n"
         "- writing matrices down by inspection: `ql.from_axis_images`, and `ql.det_exact`\n"
-        "- plots of the terms you computed: `course.plots.plot_terms`, "
-        "`plot_terms_vs_angle`, `show`\n"
+        "- plots of the numbers you computed: `course.plots.your_terms` (your terms and "
+        "pivots of exercise 3.2), `your_sweep` (what your e23 gives along a full turn), "
+        "`plot_terms`, `plot_terms_vs_angle`, `show`\n"
         "- your own 24, from notebook 02 to 03: `save_24`, `load_24` (`course.work`)\n"
-        "- the self-checks: `check(...)`",
+        "- the self-checks: `check(...)`\n\n"
+        "The relations of E-42 and E-43 are the homework's given, and this release has them. "
+        "Algorithm E.2.3 is what you write: which term is the pivot (the largest; on a tie, "
+        "the first), its positive root, and the three divisions that give the other "
+        "components.",
         worked_as_code=False),
     "after-due": Release(
         "after-due", ("01_relations.ipynb", "02_the_24_matrices.ipynb",

@@ -34,9 +34,9 @@ def relation_entries(m):
     """The symmetric 4×4 ``K = 4 q qᵀ`` from the entries ``m[r][c]`` of M, nested tuples.
 
     The diagonal holds the four terms of E-42 (``K[0][0] = 1 + m11 + m22 + m33 = 4q_s²``),
-    the off-diagonal the six relations of E-43 (``K[0][1] = m32 - m23 = 4 q_s q_i``).
-    Row p is everything algorithm E.2.3 needs once q_p is the pivot:
-    ``q = K[p] / (4 q_p)``.
+    the off-diagonal the six relations of E-43 (``K[0][1] = m32 - m23 = 4 q_s q_i``): row p
+    holds the relations that contain q_p. This is the table algorithm E.2.3 works from; which
+    row it takes, the pivot, and what it does with it are the algorithm's, not this table's.
 
     Examples
     --------

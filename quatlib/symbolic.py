@@ -66,7 +66,9 @@ def on_unit_sphere(expr, q=Q):
 
 
 def pivot_formulas(p, m=M):
-    """Algorithm E.2.3 with q_p as the pivot: its root (E-42), then three E-43 relations.
+    """The relations for q once q_p is known: its root from E-42, and the three E-43
+    relations of row p solved for the other components. Which p to take (the largest E-42
+    term, ties to the first) is the choice algorithm E.2.3 makes, not this function.
 
     Examples
     --------

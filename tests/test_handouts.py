@@ -260,6 +260,14 @@ def answer_texts(e):
     names = ql.cube_names()
     if e.id == "1.1":
         return ["sumto4"]
+    if e.id == "1.2":
+        return ["thelargestisatleasttheirmean,1"]
+    if e.id == "2.3":
+        return ["detM=+1foreachofthe24"]
+    if e.id == "2.4":
+        return ["1identity,6quarter-turn,3facehalf-turn,8third-turn,6edgehalf-turn"]
+    if e.id == "3.6":
+        return ["None:thelargestE-42termisatleast1"]
     if e.id in ("2.1", "3.4"):
         return ["tableabove"]
     if e.id == "2.2":

@@ -624,6 +624,10 @@ def test_feedback_is_plain_text_one_line_per_message(hostile):
         lines = path.read_text("utf-8").split("\n")
         assert lines[0].startswith("HW1 feedback: ") and lines[1] == ""
         body = lines[4:]
+        if "Cells that raised an error (the cells after each still ran):" in body:
+            notes = body.index("Cells that raised an error (the cells after each still ran):")
+            body, raised = body[:notes], body[notes + 1:]
+            assert raised[-1] == "" and all(line.startswith("  ") for line in raised[:-1]), path
         for k in range(0, len(body) - 1, 3):
             assert body[k].startswith("Exercise ") and body[k + 1].startswith("  "), path
             assert body[k + 2] == "", path
