@@ -71,6 +71,7 @@ INSTRUCTOR_ONLY = (
     "course/exercises.py", "course/keys.py", "course/demo.py", "course/edition.py",
     "course/grade.py", "course/handouts.py", "course/slides.py", "course/notebooks.py",
     "course/intake.py", "course/sandbox.py", "course/sandbox_runner.py", "course/values.py",
+    "course/review.py",
 )
 """What no release holds: the declarations of the exercises and their answer keys and hidden
 cases, the lecture demo, and the tools."""

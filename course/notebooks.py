@@ -69,17 +69,19 @@ def read_notebook(path):
     return nb
 
 
-def refuse_overlap(outdir, what, default):
+def refuse_overlap(outdir, what, default=None):
     """UsageError if ``outdir`` is, contains or lies inside a folder of the instructor's
     (notebooks/, quatlib/, course/), or exists and is not a folder. ``what`` is what would be written
-    there ("the student edition"), ``default`` the folder to suggest instead."""
+    there ("the student edition"), ``default`` the folder to suggest instead (None: the command
+    has no default)."""
     out = Path(outdir).resolve()
+    suggestion = f" (the default is {default})" if default else ""
     for folder in (NOTEBOOKS, *packages()):
         mine = folder.resolve()
         if out == mine or mine in out.parents or out in mine.parents:
             raise UsageError(f"refusing to write {what} to {outdir}: it is, contains "
                              f"or lies inside {folder}, which holds the instructor's files; "
-                             f"choose another folder (the default is {default})")
+                             f"choose another folder{suggestion}")
     if out.exists() and not out.is_dir():
         raise UsageError(f"{outdir} exists and is not a folder")
 
