@@ -54,9 +54,10 @@ TEMPLATES = Path(__file__).parent / "templates"
 NOISE = 35
 """copydetect's noise threshold: the shortest run of filtered characters (names replaced by V,
 strings by S, blanks and comments dropped) that counts as shared. One of the 24 written out as a
-literal 3x3 matrix is 26 of them, the four E-42 terms as a list 34, so neither counts on its
-own between two students who both wrote it; two lines in a row in common (about 120 characters
-of code) do."""
+literal 3x3 matrix is 26 of them; the four E-42 terms as a list, and the usual two lines for a
+stack of matrices, 34: none of them counts on its own between two students who both wrote it;
+two lines in a row in common (about 120 characters of code) do. docs/review.md has the
+measurements."""
 
 GUARANTEE = NOISE
 """copydetect's guarantee threshold. Equal to `NOISE`, the winnowing window is 1: every k-gram
@@ -756,22 +757,35 @@ class Pair:
         return marked(self.a.text, self.a_slices), marked(self.b.text, self.b_slices)
 
 
-def fingerprint(text, boilerplate=None):
-    """copydetect's fingerprint of a Python text, with `NOISE` and `GUARANTEE`."""
+def fingerprint(text, boilerplate=frozenset()):
+    """copydetect's fingerprint of a Python text, with `NOISE` and `GUARANTEE`, less the
+    hashes of ``boilerplate`` (a set).
+
+    The boilerplate is taken out here, not by copydetect: 0.5.0 removes it with
+    ``np.intersect1d(..., assume_unique=True)`` on a list of hashes that repeats one whenever a
+    passage occurs twice in the text, so it also drops the first occurrence of every repeated
+    passage (which then is neither counted nor marked)."""
     from copydetect import CodeFingerprint
-    return CodeFingerprint("own.py", NOISE, GUARANTEE - NOISE + 1, boilerplate,
-                           language="python", fp=io.StringIO(text))
+    from copydetect.utils import get_token_coverage
+
+    found = CodeFingerprint("own.py", NOISE, GUARANTEE - NOISE + 1, language="python",
+                            fp=io.StringIO(text))
+    if boilerplate:
+        found.hashes = found.hashes - boilerplate
+        found.hash_idx = {h: idx for h, idx in found.hash_idx.items() if h not in boilerplate}
+        found.token_coverage = get_token_coverage(found.hash_idx, NOISE,
+                                                  len(found.filtered_code))
+    return found
 
 
 def compare_class(reviews, given):
     """Every pair of students with code of their own that share a passage, compared by
     copydetect, most alike first. The release's code cells are the boilerplate: a passage
     they hold counts for no one."""
-    import numpy as np
     from copydetect import compare_files
 
     release = "\n\n".join(source for sources in given.values() for source in sources)
-    boilerplate = np.array(sorted(fingerprint(release).hashes), dtype=np.int64)
+    boilerplate = set(fingerprint(release).hashes)
     prints = {r.student: (r, fingerprint(r.text, boilerplate)) for r in reviews if r.text}
     pairs = []
     for (a, first), (b, second) in itertools.combinations(prints.values(), 2):

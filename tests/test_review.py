@@ -5,6 +5,7 @@ hand-ins that are missing, corrupt or linked. Static: no kernel starts, no brows
 
 import csv
 import html.parser
+import io
 import os
 import subprocess
 import sys
@@ -569,6 +570,21 @@ def test_flags_are_looked_for_in_the_homeworks_notebooks_only(releases, tmp_path
     review.main([str(subs), "--out", str(tmp_path / "out"), "--release", "after-due"])
     [row] = csv.DictReader(open(tmp_path / "out" / "review.csv", encoding="utf-8"))
     assert row["flagged"] == f"quatlib.from_matrix ({THIRD}: e23 = ql.from_matrix)"
+
+
+def test_a_passage_twice_in_ones_code_counts_twice_with_a_boilerplate():
+    """Both occurrences of a repeated passage stay fingerprinted when the boilerplate is
+    taken out (copydetect 0.5.0's own removal drops the first)."""
+    text = SHARED_PIVOTS + "\n\n" + SHARED_E23              # the E-42 terms twice
+    release = review.fingerprint("import numpy as np\n" + MARKUP + SCIPY_PIVOTS)
+    alone, less = review.fingerprint(text), review.fingerprint(text, set(release.hashes))
+    assert release.hashes and not alone.hashes & release.hashes
+    assert less.hash_idx == alone.hash_idx
+    assert any(len(where) > 1 for where in less.hash_idx.values())
+    from copydetect import CodeFingerprint     # why: copydetect's own removal loses some
+    own = CodeFingerprint("own.py", review.NOISE, 1, sorted(release.hashes), language="python",
+                          fp=io.StringIO(text))
+    assert sum(map(len, own.hash_idx.values())) < sum(map(len, alone.hash_idx.values()))
 
 
 def test_the_docs_print_the_rules():
