@@ -51,13 +51,12 @@ from .notebooks import NOTEBOOKS, Parser, UsageError, read_notebook, refuse_over
 
 TEMPLATES = Path(__file__).parent / "templates"
 
-NOISE = 35
+NOISE = 40
 """copydetect's noise threshold: the shortest run of filtered characters (names replaced by V,
-strings by S, blanks and comments dropped) that counts as shared. One of the 24 written out as a
-literal 3x3 matrix is 26 of them; the four E-42 terms as a list, and the usual two lines for a
-stack of matrices, 34: none of them counts on its own between two students who both wrote it;
-two lines in a row in common (about 120 characters of code) do. docs/review.md has the
-measurements."""
+strings by S, blanks and comments dropped) that counts as shared. Longer than the lines every
+student writes alike: one of the 24 as a literal 3x3 matrix is 26 of them, the usual two lines
+for a stack of matrices 33, the four E-42 terms assigned to a name 35; about two lines of code
+in common (some 140 characters) count. docs/review.md has the measurements."""
 
 GUARANTEE = NOISE
 """copydetect's guarantee threshold. Equal to `NOISE`, the winnowing window is 1: every k-gram
