@@ -74,8 +74,9 @@ def _decoded(data):
     return value
 
 
-def grade_student(student, release, library, limits, use_sandbox):
-    """``{exercise id: (status, message)}`` for one `course.intake.Student`."""
+def grade_student(student, release, library, limits, use_sandbox, packages=None):
+    """``{exercise id: (status, message)}`` for one `course.intake.Student`; ``packages``:
+    what the sandbox's Python can import (`course.sandbox.Packages`)."""
     names = [n for n in release.notebooks if n in student.notebooks]
     mine = [e for e in EXERCISES if e.notebook in release.notebooks]
     exports = {n: [a for e in mine if e.notebook == n for a in e.answers] for n in names}
@@ -84,7 +85,8 @@ def grade_student(student, release, library, limits, use_sandbox):
         if e.hidden is not None and e.notebook in names:
             calls.setdefault(e.notebook, []).append((e.hidden.function, e.hidden.inputs()))
     results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
-                                    library, limits, sandbox=use_sandbox) if names else {}
+                                    library, limits, sandbox=use_sandbox,
+                                    packages=packages) if names else {}
     found, unreadable, hidden = {}, {}, {}
     for name, result in results.items():
         if not result.ran:
@@ -231,9 +233,14 @@ def main(argv=None):
         if args.feedback.exists() and not args.feedback.is_dir():
             raise UsageError(f"--feedback {args.feedback} exists and is not a folder")
     use_sandbox = not args.no_sandbox
+    release = edition.RELEASES[args.release]
+    try:  # the release's pins, as installed here: all the sandbox's Python can import
+        view = sandbox.Packages.from_pins(release.environment)
+    except sandbox.EnvironmentMismatch as error:
+        raise UsageError(str(error)) from None
     if use_sandbox:
         try:
-            sandbox.check_sandbox()
+            sandbox.check_sandbox(view)
         except sandbox.SandboxUnavailable as error:
             raise UsageError(str(error)) from None
     else:
@@ -242,7 +249,6 @@ def main(argv=None):
     limits = sandbox.Limits(timeout=args.timeout, memory=args.memory << 20, cpu=args.cpu,
                             processes=args.processes, file_size=args.file_size << 20,
                             output=args.output << 20, scratch=args.scratch << 20)
-    release = edition.RELEASES[args.release]
     ids = [e.id for e in EXERCISES if e.notebook in release.notebooks]
     students, problems = intake.collect(args.submissions, list(release.notebooks))
     if not students:
@@ -255,8 +261,8 @@ def main(argv=None):
         library = Path(tmp) / "release"
         edition.build(library, release.name)
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            results = pool.map(lambda s: grade_student(s, release, library, limits, use_sandbox),
-                               todo)
+            results = pool.map(lambda s: grade_student(s, release, library, limits, use_sandbox,
+                                                       view), todo)
             for student, verdicts in zip(todo, results):
                 grades[student.safe] = verdicts
                 sandboxed[student.safe] = use_sandbox

@@ -13,6 +13,8 @@ Contract
      "timeout": seconds per notebook, "startup_timeout": seconds to start a kernel,
      "output": bytes of cell output kept per notebook, "keep_executed": bool,
      "drop_to": [uid, gid] or null, "own_pid_namespace": bool,
+     "processes": RLIMIT_NPROC (see limit_processes),
+     "view": the site-packages' view to make (see make_view) or null,
      "values": path of values.py, "library": folder for PYTHONPATH,
      "scratch": folder to work in (holds work/, home/, tmp/), "nonce": hex string}
 
@@ -60,7 +62,9 @@ def main(job_path):
         job = json.load(file)
     global _NONCE
     _NONCE = job["nonce"]
+    make_view(job.get("view"), keep_setuid=bool(job.get("drop_to")))
     drop_privileges(job.get("drop_to"))
+    limit_processes(job)
     global RESULT_FD
     RESULT_FD = os.dup(1)  # not inherited by the kernels (os.dup makes it close-on-exec)
     devnull = os.open(os.devnull, os.O_RDWR)
@@ -88,6 +92,103 @@ def main(job_path):
         kill_leftovers(job.get("own_pid_namespace", False))
 
 
+MS_RDONLY, MS_NOSUID, MS_NODEV, MS_REMOUNT, MS_BIND, MS_REC, MS_PRIVATE = (
+    1, 2, 4, 32, 4096, 16384, 1 << 18)
+CLONE_NEWNS = 0x00020000
+CAP_SETGID, CAP_SETUID = 6, 7
+PR_CAP_AMBIENT, PR_CAP_AMBIENT_CLEAR_ALL = 47, 4
+
+
+def make_view(view, keep_setuid):
+    """Make the view of the site-packages (course.sandbox.Packages), then drop CAP_SYS_ADMIN.
+
+    ``view`` is ``{"masked": [folder, ...], "binds": {folder: [[entry, is_folder], ...]}}``
+    (or None: nothing to do). In a mount namespace of the runner's own (as an ordinary
+    user, bwrap's belongs to the user namespace it made first, and the runner's capability
+    is that of a second one, nested in it), each folder
+    becomes an empty tmpfs, each entry is bound back from the folder beneath it (reached
+    through a file descriptor opened before), and the tmpfs is made read-only. The entries
+    come from read-only binds of the Python installation and the virtualenv, so they are
+    read-only too (checked). Any failure ends the runner before any notebook runs.
+    """
+    if not view:
+        return
+    try:
+        libc = _libc()
+        if libc.unshare(CLONE_NEWNS) != 0:
+            _raise_errno("unshare(CLONE_NEWNS)")
+        mount(libc, None, "/", None, MS_REC | MS_PRIVATE)
+        for folder in view["masked"]:
+            _make_view_of(libc, folder, view["binds"].get(folder, []))
+    except OSError as error:
+        raise SystemExit(f"course sandbox runner: could not make the view of the "
+                         f"site-packages: {error}") from None
+    drop_capabilities(libc, keep=(CAP_SETUID, CAP_SETGID) if keep_setuid else ())
+
+
+def _make_view_of(libc, folder, entries):
+    """One folder of the view: an empty tmpfs holding these entries of the folder beneath."""
+    beneath = os.open(folder, os.O_PATH | os.O_DIRECTORY | os.O_CLOEXEC)
+    try:
+        mount(libc, "tmpfs", folder, "tmpfs", MS_NOSUID | MS_NODEV, "mode=0755")
+        for entry, is_folder in entries:
+            target = os.path.join(folder, entry)
+            if "/" in entry:  # inside a namespace package or __pycache__
+                os.makedirs(os.path.dirname(target), mode=0o755, exist_ok=True)
+            if is_folder:
+                os.mkdir(target, 0o755)
+            else:
+                os.close(os.open(target, os.O_CREAT | os.O_WRONLY | os.O_CLOEXEC, 0o644))
+            mount(libc, f"/proc/self/fd/{beneath}/{entry}", target, None, MS_BIND | MS_REC)
+            if not os.statvfs(target).f_flag & os.ST_RDONLY:
+                raise OSError(f"{target} is writable: the Python installation is not "
+                              "mounted read-only")
+        mount(libc, None, folder, None, MS_REMOUNT | MS_BIND | MS_RDONLY | MS_NOSUID | MS_NODEV)
+    finally:
+        os.close(beneath)
+
+
+def _libc():
+    import ctypes
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong,
+                           ctypes.c_void_p]
+    return libc
+
+
+def _raise_errno(what):
+    import ctypes
+    number = ctypes.get_errno()
+    raise OSError(number, f"{what}: {os.strerror(number)}")
+
+
+def mount(libc, source, target, fstype, flags, data=None):
+    """mount(2), or OSError naming the target."""
+    def encoded(text):
+        return None if text is None else os.fsencode(text)
+    if libc.mount(encoded(source), encoded(target), encoded(fstype), flags, encoded(data)) != 0:
+        _raise_errno(f"mount {target}")
+
+
+def drop_capabilities(libc, keep=()):
+    """Keep only the capabilities ``keep`` (permitted and effective; none inheritable or
+    ambient), and check that no other is left. The bounding set stays as bwrap made it:
+    bwrap sets no_new_privs and mounts everything nosuid, so no exec can gain one back."""
+    import ctypes
+    libc.prctl(PR_CAP_AMBIENT, PR_CAP_AMBIENT_CLEAR_ALL, 0, 0, 0)
+    mask = sum(1 << cap for cap in keep)
+    header = (ctypes.c_uint32 * 2)(0x20080522, 0)  # _LINUX_CAPABILITY_VERSION_3, this thread
+    low, high = mask & 0xFFFFFFFF, mask >> 32
+    data = (ctypes.c_uint32 * 6)(low, low, 0, high, high, 0)  # effective, permitted, inheritable
+    if libc.capset(header, data) != 0:
+        _raise_errno("capset")
+    with open("/proc/self/status", encoding="ascii") as file:
+        caps = {line.split(":")[0]: int(line.split()[1], 16) for line in file
+                if line.startswith(("CapInh", "CapPrm", "CapEff", "CapAmb"))}
+    if caps != {"CapInh": 0, "CapPrm": mask, "CapEff": mask, "CapAmb": 0}:
+        raise SystemExit("course sandbox runner: capabilities survived the view")
+
+
 def drop_privileges(drop_to):
     """As root inside the sandbox: become the sandbox's own user before anything else."""
     if not drop_to or os.getuid() != 0:
@@ -102,6 +203,56 @@ def drop_privileges(drop_to):
         caps = [line.split()[1] for line in file if line.startswith(("CapPrm", "CapEff"))]
     if any(int(value, 16) for value in caps):
         raise SystemExit("capabilities survived the change of user")
+
+
+def limit_processes(job):
+    """Set RLIMIT_NPROC to ``job["processes"]``: the processes and threads the notebooks may
+    have at once.
+
+    RLIMIT_NPROC counts the tasks of a user, and since Linux 5.14 those of the user in each
+    user namespace (the count of a namespace's creator binds too, up to the limit the
+    creator had when it made the namespace). So it is set here, not before the sandbox
+    starts: here the runner is in the sandbox's own user namespace (bwrap made it, as an
+    ordinary user) or has become the sandbox's own uid (as root), and the count is the
+    sandbox's alone, whatever else its user runs (JupyterLab, a browser). Set before bwrap,
+    it would count every process of the user, and the namespace would fail to start on an
+    account that already runs more. (Before Linux 5.14 an ordinary user's limit counts all
+    of that user's processes, here too.)
+
+    Without the sandbox (``own_pid_namespace`` false) nothing counts the run's processes
+    alone: the limit is then that many more than the user runs when the run starts (none
+    where there is no /proc to count them). Root's processes are never limited by it (as
+    root the sandbox runs as a user of its own).
+    """
+    import resource
+    limit = int(job["processes"])
+    if not job.get("own_pid_namespace"):
+        running = count_tasks(os.getuid()) if os.getuid() != 0 else None
+        if running is None:
+            return
+        limit += running
+    resource.setrlimit(resource.RLIMIT_NPROC, (limit, limit))
+
+
+def count_tasks(uid):
+    """The processes and threads whose real user is ``uid`` (what RLIMIT_NPROC counts), or
+    None without /proc."""
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return None
+    total = 0
+    for entry in entries:
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/status", encoding="ascii", errors="replace") as file:
+                fields = dict(line.split(":", 1) for line in file if ":" in line)
+        except OSError:
+            continue
+        if fields.get("Uid", "").split()[:1] == [str(uid)]:
+            total += int(fields.get("Threads", "1"))
+    return total
 
 
 def become_subreaper():
