@@ -464,8 +464,8 @@ class Packages:
         the pack itself, is skipped) must be installed, at that version, where the
         sandbox's Python finds it, and the pins must hold what the runner needs
         (:data:`RUNNER_NEEDS` and their dependencies); else :class:`EnvironmentMismatch`.
-        Reads each pinned distribution's RECORD: a fifth of a second or so, once per
-        grading run.
+        Reads each pinned distribution's RECORD: a tenth of a second or so (twice that with
+        the first imports), once per grading run.
         """
         path = Path(path)
         pins = _read_pins(path)
@@ -578,7 +578,13 @@ def _name_version(dist):
 
 
 def _record(dist):
-    """The paths (tuples of parts) that ``dist`` installed, from its RECORD."""
+    """The paths (tuples of parts) that ``dist`` installed: its RECORD's first column, read
+    as text (``dist.files`` makes a path object of each of some twenty thousand lines, two
+    thirds of the view's cost), else ``dist.files`` (an egg-info's list)."""
+    import csv
+    text = dist.read_text("RECORD")
+    if text is not None:
+        return [tuple(row[0].split("/")) for row in csv.reader(text.splitlines()) if row]
     files = dist.files
     if files is None:
         raise EnvironmentMismatch(f"{_name_version(dist)} has no list of its files (RECORD): "
