@@ -806,17 +806,19 @@ def _reaching_python(blocked, stage):
 def _reach(user, stage):
     """The command prefix that lets ``user`` run the grader: [] where it can read everything,
     else (as root) _reaching_python; skip, saying what is not readable, where neither."""
+    who = user or "this user"
     for needed in (REPO / "course" / "grade.py", os.path.realpath(sys.prefix) + "/pyvenv.cfg",
                    sandbox.bwrap_path()):
         blocked = _unreachable(user, needed)
         if blocked is not None:
-            pytest.skip(f"{blocked} is not readable by {user}: make the pack and the "
+            pytest.skip(f"{blocked} is not readable by {who}: make the pack and the "
                         "virtualenv readable by all (chmod o+rX) to grade as another user")
     blocked = _unreachable(user, os.__file__)
     if blocked is None:
         return []
-    if os.geteuid() != 0 or Path(sys.base_prefix).resolve() in (blocked, Path("/")):
-        pytest.skip(f"{blocked} is not readable by {user}: make the Python installation "
+    if (os.geteuid() != 0 or shutil.which("unshare") is None
+            or Path(sys.base_prefix).resolve() in (blocked, Path("/"))):
+        pytest.skip(f"{blocked} is not readable by {who}: make the Python installation "
                     "readable by all to grade as another user")
     return _reaching_python(blocked, stage)
 
