@@ -210,8 +210,9 @@ class Graded:
     notes: tuple = ()
 
 
-def grade_student(student, release, library, limits, use_sandbox):
-    """The `Graded` of one `course.intake.Student`."""
+def grade_student(student, release, library, limits, use_sandbox, packages=None):
+    """The `Graded` of one `course.intake.Student`; ``packages``: what the sandbox's Python can
+    import (`course.sandbox.Packages`)."""
     names = [n for n in release.notebooks if n in student.notebooks]
     mine = [e for e in EXERCISES if e.notebook in release.notebooks]
     exports, calls = {n: [] for n in names}, {}
@@ -222,7 +223,8 @@ def grade_student(student, release, library, limits, use_sandbox):
                 exports[e.notebook] += e.hidden.variables
                 calls.setdefault(e.notebook, []).append((e.hidden.function, e.hidden.inputs()))
     results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
-                                    library, limits, sandbox=use_sandbox) if names else {}
+                                    library, limits, sandbox=use_sandbox,
+                                    packages=packages) if names else {}
     handed = {n: Handed(student.notebooks[n], results[n], exercises_of(n)) for n in names}
     notes = tuple(_one_line(f"{n}: {where} raised {error}") for n, notebook in handed.items()
                   for where, error in notebook.everything_raised())
@@ -386,9 +388,14 @@ def main(argv=None):
         if args.feedback.exists() and not args.feedback.is_dir():
             raise UsageError(f"--feedback {args.feedback} exists and is not a folder")
     use_sandbox = not args.no_sandbox
+    release = edition.RELEASES[args.release]
+    try:  # the release's pins, as installed here: all the sandbox's Python can import
+        view = sandbox.Packages.from_pins(release.environment)
+    except sandbox.EnvironmentMismatch as error:
+        raise UsageError(str(error)) from None
     if use_sandbox:
         try:
-            sandbox.check_sandbox()
+            sandbox.check_sandbox(view)
         except sandbox.SandboxUnavailable as error:
             raise UsageError(str(error)) from None
     else:
@@ -397,7 +404,6 @@ def main(argv=None):
     limits = sandbox.Limits(timeout=args.timeout, memory=args.memory << 20, cpu=args.cpu,
                             processes=args.processes, file_size=args.file_size << 20,
                             output=args.output << 20, scratch=args.scratch << 20)
-    release = edition.RELEASES[args.release]
     ids = [e.id for e in EXERCISES if e.notebook in release.notebooks]
     students, problems = intake.collect(args.submissions, list(release.notebooks))
     if not students:
@@ -410,8 +416,8 @@ def main(argv=None):
         library = Path(tmp) / "release"
         edition.build(library, release.name)
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            results = pool.map(lambda s: grade_student(s, release, library, limits, use_sandbox),
-                               todo)
+            results = pool.map(lambda s: grade_student(s, release, library, limits, use_sandbox,
+                                                       view), todo)
             for student, graded in zip(todo, results):
                 grades[student.safe] = graded
                 sandboxed[student.safe] = use_sandbox
