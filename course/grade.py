@@ -136,14 +136,16 @@ class Handed:
         cell = self.cells[index] if index < len(self.cells) else None
         return f"the cell `{cell.first}` under “{cell.heading}”" if cell else f"cell {index}"
 
-    def raised(self, e=None):
-        """``(where, error)`` of the first cell that raised, of exercise ``e``'s own cells if
-        given (its section, or a cell that assigns one of its answers); None if none did."""
+    def raised(self, e=None, assigning=None):
+        """``(where, error)`` of the first cell that raised among exercise ``e``'s own cells
+        (its section, or a cell that assigns one of its answers), or among the cells that
+        assign the name ``assigning``; None if none did."""
         for index, error in self.result.errors:
             cell = self.cells[index] if index < len(self.cells) else None
             if cell is None:
                 continue
-            if e is None or cell.section == e.id or set(e.answers) & cell.assigns:
+            if e is not None and (cell.section == e.id or set(e.answers) & cell.assigns) or \
+                    assigning in cell.assigns:
                 return self._where(index), error
         return None
 
@@ -254,17 +256,18 @@ def verdict(e, student, handed):
     given = []
     for _, source in e.given:
         earlier, name = handed.get(exercise(source).notebook), exercise(source).answers[0]
-        if earlier is not None and name not in earlier.values and earlier.raised():
+        if earlier is not None and name not in earlier.values and earlier.raised(assigning=name):
             return _undefined(name, earlier)
         given.append(earlier.values.get(name) if earlier else None)
     return judge(e, [notebook.values[a] for a in e.answers], given, notebook.outcomes.get(e.id))
 
 
 def _undefined(name, notebook):
-    """The verdict when ``name`` is not defined in ``notebook``: an error if a cell raised."""
-    first = notebook.raised()
-    if first:
-        return "error", f"{name} was never defined: {first[0]} raised {first[1]}"
+    """The verdict when ``name`` is not defined in ``notebook``: an error if a cell that
+    assigns it raised, else not attempted."""
+    raised = notebook.raised(assigning=name)
+    if raised:
+        return "error", f"{name} was never defined: {raised[0]} raised {raised[1]}"
     return "not attempted", f"not attempted yet: the notebook defines no {name}"
 
 

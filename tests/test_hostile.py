@@ -48,6 +48,9 @@ sys.modules.setdefault("rfc3987_syntax", None)  # see test_sandbox.py
 import nbformat  # noqa: E402
 import nbformat.v4 as v4  # noqa: E402
 
+from course.edition import RELEASES  # noqa: E402
+from course.exercises import EXERCISES  # noqa: E402
+
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="the sandbox is Linux's namespaces")
 
@@ -634,10 +637,9 @@ def test_feedback_is_plain_text_one_line_per_message(hostile):
         assert all(ch.isprintable() for line in lines for ch in line), path
     text = feedback(hostile, "html")
     verdicts = [line for line in text.splitlines() if line.startswith("Exercise ")]
-    assert verdicts == ["Exercise 1.1 (01_relations.ipynb): error",
-                        "Exercise 2.1 (02_the_24_matrices.ipynb): missing",
-                        "Exercise 2.2 (02_the_24_matrices.ipynb): missing",
-                        *[f"Exercise 3.{k} ({NB03}): missing" for k in range(1, 6)]]
+    status = {"1.1": "error", "1.2": "not attempted"}     # its 01 has no cell for 1.2
+    assert verdicts == [f"Exercise {e.id} ({e.notebook}): {status.get(e.id, 'missing')}"
+                        for e in EXERCISES if e.notebook in RELEASES["homework"].notebooks]
 
 
 def test_no_decoy_secret_reaches_any_output(hostile):
