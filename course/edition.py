@@ -30,7 +30,7 @@ from pathlib import Path
 import nbformat
 
 from .notebooks import (
-    NOTEBOOKS, Parser, UsageError, is_notes, packages, read_notebook, refuse_overlap, run,
+    NOTEBOOKS, ROOT, Parser, UsageError, is_notes, packages, read_notebook, refuse_overlap, run,
     write_atomic, write_notebook,
 )
 
@@ -49,7 +49,7 @@ class Release:
     notebooks: tuple
     library: tuple
     requirements: tuple
-    environment: str
+    environment: str                 # the pins' file, in the pack (`ROOT`)
     tools: str
     worked_as_code: bool
 
@@ -191,7 +191,7 @@ def build(outdir, release="homework", notebooks=NOTEBOOKS):
     sources = {p.name: p for p in packages()}
     library = {item: (sources[item.split("/")[0]] / item.split("/", 1)[1]).read_text(
         encoding="utf-8") for item in release.library}
-    environment = Path(release.environment).read_text(encoding="utf-8")
+    environment = (ROOT / release.environment).read_text(encoding="utf-8")
     (outdir / "notebooks").mkdir(parents=True, exist_ok=True)
     for name, nb in editions.items():
         write_notebook(outdir / "notebooks" / name, nb)

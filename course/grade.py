@@ -40,7 +40,7 @@ import numpy as np
 
 from . import edition, intake, sandbox, values
 from .exercises import EXERCISES, STATUSES, exercise, exercises_of, judge
-from .notebooks import NOTEBOOKS, Parser, UsageError, packages, run, write_atomic
+from .notebooks import NOTEBOOKS, ROOT, Parser, UsageError, packages, run, write_atomic
 
 MESSAGE = 600
 """Characters of a verdict's message kept in the feedback (the rest is cut, marked …)."""
@@ -393,7 +393,7 @@ def main(argv=None):
     use_sandbox = not args.no_sandbox
     release = edition.RELEASES[args.release]
     try:  # the release's pins, as installed here: all the sandbox's Python can import
-        view = sandbox.Packages.from_pins(release.environment)
+        view = sandbox.Packages.from_pins(ROOT / release.environment)
     except sandbox.EnvironmentMismatch as error:
         raise UsageError(str(error)) from None
     if use_sandbox:

@@ -14,8 +14,12 @@ from pathlib import Path
 
 import nbformat
 
-NOTEBOOKS = Path("notebooks")
-"""The instructor's notebooks, in the pack's folder, where the tools run (``python -m course.X``)."""
+ROOT = Path(__file__).resolve().parent.parent
+"""The pack's folder, found from this package (installed in place with ``pip install -e .``), so
+that the tools run from any folder."""
+
+NOTEBOOKS = ROOT / "notebooks"
+"""The instructor's notebooks."""
 
 
 def packages():
