@@ -72,7 +72,9 @@ AFTER_DUE_LIBRARY = HOMEWORK_LIBRARY + (
 INSTRUCTOR_ONLY = (
     "course/exercises.py", "course/keys.py", "course/demo.py", "course/edition.py",
     "course/grade.py", "course/handouts.py", "course/slides.py", "course/notebooks.py",
-    "course/intake.py", "course/sandbox.py", "course/sandbox_runner.py", "course/values.py",
+    "course/intake.py", "course/sandbox/__init__.py", "course/sandbox/available.py",
+    "course/sandbox/bwrap.py", "course/sandbox/limits.py", "course/sandbox/protocol.py",
+    "course/sandbox/run.py", "course/sandbox/runner.py", "course/sandbox/view.py", "course/values.py",
     "course/review.py",
 )
 """What no release holds: the declarations of the exercises and their answer keys and hidden

@@ -1,6 +1,6 @@
 """Run one student's notebooks and report on them: the program that runs inside the sandbox.
 
-:mod:`course.sandbox` starts this file as ``python -I sandbox_runner.py JOB`` (inside the
+:mod:`course.sandbox` starts this file as ``python -I runner.py JOB`` (inside the
 sandbox or, without one, as a plain subprocess). It is not imported by anything else.
 
 Contract
