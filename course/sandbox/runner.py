@@ -91,9 +91,7 @@ def main(job_path):
         try:
             record = run_one(job, name, text, work)
         except Exception as error:  # the runner's own failure: still one line per notebook
-            record = {"notebook": name, "ran": False,
-                      "why": f"the runner failed: {one_line(error)}", "errors": [],
-                      "values": {}, "calls": {}, "executed": None}
+            record = new_record(name, f"the runner failed: {one_line(error)}")
         write_line(record)
         kill_leftovers(job.get("own_pid_namespace", False))
 
@@ -303,150 +301,200 @@ def one_line(error, limit=300):
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def new_record(name, why=None):
+    """A notebook's result line, before anything ran (``why``: why nothing will)."""
+    return {"notebook": name, "ran": False, "why": why, "errors": [], "values": {},
+            "calls": {}, "executed": None}
+
+
 def run_one(job, name, text, work):
-    record = {"notebook": name, "ran": False, "why": None, "errors": [], "values": {},
-              "calls": {}, "executed": None}
+    """Run one notebook in a fresh kernel: its cells, the export, the calls; its record."""
     try:
         nb = _nbformat.reads(text, as_version=4)
         _nbformat.validate(nb)
     except Exception as error:
-        record["why"] = f"not a valid notebook ({one_line(error, 200)})"
-        return record
-
-    from nbclient import NotebookClient
-    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
-
-    class CappedClient(NotebookClient):
-        """A client that stops the kernel once its cells printed more than the cap."""
-
-        printed = 0
-        overflow = False
-
-        def process_message(self, msg, cell, cell_index):
-            if self.overflow:
-                return None
-            content = msg.get("content", {})
-            size = 0
-            if msg.get("msg_type") == "stream":
-                size = len(content.get("text", ""))
-            elif msg.get("msg_type") in ("display_data", "execute_result", "error",
-                                         "update_display_data"):
-                size = len(json.dumps(content, default=str))
-            self.printed += size
-            if self.printed > job["output"]:
-                self.overflow = True
-                kill_kernel(self)
-                return None
-            return super().process_message(msg, cell, cell_index)
-
-    timeout = float(job["timeout"])
-    client = CappedClient(
-        nb, timeout=timeout, startup_timeout=int(job["startup_timeout"]),
-        kernel_name="python3", allow_errors=False, record_timing=False,
-        shutdown_kernel="immediate", iopub_timeout=1, raise_on_iopub_timeout=False,
-        interrupt_on_timeout=False, resources={"metadata": {"path": work}},
-        extra_arguments=["--HistoryManager.enabled=False"],
-    )
-    deadline = time.monotonic() + timeout + float(job["startup_timeout"])
-    # every cell may take what is left of the notebook's time (never 0: that means no limit)
-    client.timeout_func = lambda cell: max(0.001, deadline - time.monotonic())
-    limit = f"the notebook did not finish within {timeout:g} s"
-    printed = f"the notebook printed more than {size_text(job['output'])}"
-    died = "the kernel died (memory limit?)"
-    with client.setup_kernel():
-        deadline = time.monotonic() + timeout  # from when the kernel is ready
-        stopped = None  # why the kernel can take no more requests: "timeout" or a reason
-        harness(client, nb, PREAMBLE.format(cap=int(job["output"]), code=OUTPUT_EXIT),
-                deadline)
-        for index, cell in enumerate(nb.cells):
-            if cell.cell_type != "code":
-                continue
-            if time.monotonic() >= deadline:
-                stopped = "timeout"
-                break
-            try:
-                client.execute_cell(cell, index)
-            except CellExecutionError as error:     # as "Run All" with errors allowed: go on
-                text = f"{error.ename}: {' '.join(str(error.evalue).split())}"
-                record["errors"].append({"cell": index, "error": text[:300]})
-            except CellTimeoutError:
-                stopped = "timeout"
-                break
-            except DeadKernelError:
-                stopped = printed if overflowed(client) else died
-                break
-        if stopped is None:
-            outcome = harness(client, nb, export_code(job, name), deadline)
-            if isinstance(outcome, dict) and isinstance(outcome.get("values"), dict):
-                record["values"] = outcome["values"]
-            else:
-                stopped = stopping(outcome, printed, died)
-                if record["why"] is None:
-                    record["why"] = (limit if stopped == "timeout" else stopped
-                                     or "the exported values could not be read")
-        elif record["why"] is None:
-            record["why"] = limit if stopped == "timeout" else stopped
+        return new_record(name, f"not a valid notebook ({one_line(error, 200)})")
+    record = new_record(name)
+    kernel = Kernel(job, nb, work)
+    with kernel.client.setup_kernel():
+        kernel.start()
+        kernel.run_cells(record)
+        kernel.export(record, name)
+        record["why"] = kernel.why()     # a call that does not finish is only that call's
         for function, inputs in job["calls"].get(name, []):
-            results = record["calls"].setdefault(function, [])
-            for given in inputs:
-                if stopped is None and time.monotonic() >= deadline:
-                    stopped = "timeout"
-                if stopped is None:
-                    outcome = harness(client, nb, call_code(job, function, given), deadline)
-                    if isinstance(outcome, dict) and len(outcome) == 1 and (
-                            "value" in outcome or "raised" in outcome):
-                        results.append(outcome)
-                        continue
-                    stopped = stopping(outcome, printed, died)
-                    if stopped is None:
-                        results.append({"raised": "the result could not be read"})
-                        continue
-                results.append({"timeout": True} if stopped == "timeout"
-                               else {"raised": stopped})
-        if record["why"] is None and overflowed(client):
-            record["why"] = printed
+            record["calls"][function] = [kernel.call(function, given) for given in inputs]
+        if record["why"] is None and kernel.overflowed():
+            record["why"] = kernel.why("printed")
         record["ran"] = record["why"] is None
     if job["keep_executed"]:
         record["executed"] = executed_text(nb, job["output"])
     return record
 
 
-def stopping(outcome, printed, died):
-    """What a failed harness cell means for the kernel: None if it can go on.
+class OutputCap:
+    """Counts what a kernel's cells send back; past the cap, stops the kernel and drops the
+    rest. Put in place of the client's ``process_message``."""
 
-    ``outcome`` may be anything the kernel printed after the nonce (a dict without the
-    expected fields, a list...): only harness's own words stop the kernel."""
-    if not isinstance(outcome, str):
-        return None
-    return {"timeout": "timeout", "overflow": printed, "died": died}.get(outcome)
+    SIZED = ("display_data", "execute_result", "error", "update_display_data")
+
+    def __init__(self, client, cap):
+        self.client, self.cap, self.printed, self.overflow = client, cap, 0, False
+        self.process_message = client.process_message
+        client.process_message = self
+
+    def __call__(self, msg, cell, cell_index):
+        if self.overflow:
+            return None
+        content = msg.get("content", {})
+        if msg.get("msg_type") == "stream":
+            self.printed += len(content.get("text", ""))
+        elif msg.get("msg_type") in self.SIZED:
+            self.printed += len(json.dumps(content, default=str))
+        if self.printed > self.cap:
+            self.overflow = True
+            kill_kernel(self.client)
+            return None
+        return self.process_message(msg, cell, cell_index)
 
 
-def harness(client, nb, code, deadline):
-    """Run one harness cell; its result line, or "timeout" / "overflow" / "died" / "nothing"."""
-    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+class Kernel:
+    """One notebook's kernel and its deadline: ``timeout`` seconds from when it is ready, for
+    its cells, the export and the calls. ``stopped`` says why it can take no more requests:
+    "timeout", "printed" or "died" (None while it can); ``unreadable``, that the export gave
+    nothing the runner could read."""
 
-    remaining = deadline - time.monotonic()
-    if remaining <= 0:
-        return "timeout"
-    cell = _nbformat.v4.new_code_cell(code)
-    nb.cells.append(cell)
-    try:
-        client.execute_cell(cell, len(nb.cells) - 1, store_history=False)
-    except CellTimeoutError:
-        return "timeout"
-    except DeadKernelError:
-        return "overflow" if overflowed(client) else "died"
-    except CellExecutionError:
-        return "nothing"
-    finally:
-        nb.cells.remove(cell)
-    nonce = _NONCE
+    def __init__(self, job, nb, work):
+        from nbclient import NotebookClient
+
+        self.job, self.nb, self.stopped, self.unreadable = job, nb, None, False
+        self.timeout = float(job["timeout"])
+        self.client = NotebookClient(
+            nb, timeout=self.timeout, startup_timeout=int(job["startup_timeout"]),
+            kernel_name="python3", allow_errors=False, record_timing=False,
+            shutdown_kernel="immediate", iopub_timeout=1, raise_on_iopub_timeout=False,
+            interrupt_on_timeout=False, resources={"metadata": {"path": work}},
+            extra_arguments=["--HistoryManager.enabled=False"])
+        self.cap = OutputCap(self.client, job["output"])
+        self.deadline = time.monotonic() + self.timeout + float(job["startup_timeout"])
+        # every cell may take what is left of the notebook's time (never 0: no limit)
+        self.client.timeout_func = lambda cell: max(0.001, self.deadline - time.monotonic())
+
+    def start(self):
+        """Once the kernel is ready: the deadline from now, and the preamble that caps what it
+        prints (see `PREAMBLE`)."""
+        self.deadline = time.monotonic() + self.timeout
+        self.harness(PREAMBLE.format(cap=int(self.job["output"]), code=OUTPUT_EXIT))
+
+    def run_cells(self, record):
+        """Every code cell in order, as "Run All" with errors allowed: a cell that raises is
+        recorded and the next one runs; a timeout or a dead kernel stops them all."""
+        from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+        for index, cell in enumerate(self.nb.cells):
+            if cell.cell_type != "code":
+                continue
+            if time.monotonic() >= self.deadline:
+                self.stopped = "timeout"
+                return
+            try:
+                self.client.execute_cell(cell, index)
+            except CellExecutionError as error:
+                text = f"{error.ename}: {' '.join(str(error.evalue).split())}"
+                record["errors"].append({"cell": index, "error": text[:300]})
+            except CellTimeoutError:
+                self.stopped = "timeout"
+                return
+            except DeadKernelError:
+                self.stopped = "printed" if self.overflowed() else "died"
+                return
+
+    def export(self, record, name):
+        """The exported values, if the kernel can still be asked."""
+        if self.stopped is not None:
+            return
+        outcome = self.harness(export_code(self.job, name))
+        if isinstance(outcome, dict) and isinstance(outcome.get("values"), dict):
+            record["values"] = outcome["values"]
+        else:
+            self.stopped = self.stopping(outcome)
+            self.unreadable = True      # the kernel may still take the calls
+
+    def call(self, function, given):
+        """One call's result: ``{"value": ...}``, ``{"raised": ...}`` or ``{"timeout": true}``."""
+        if self.stopped is None and time.monotonic() >= self.deadline:
+            self.stopped = "timeout"
+        if self.stopped is None:
+            outcome = self.harness(call_code(self.job, function, given))
+            if isinstance(outcome, dict) and len(outcome) == 1 and (
+                    "value" in outcome or "raised" in outcome):
+                return outcome
+            self.stopped = self.stopping(outcome)
+            if self.stopped is None:
+                return {"raised": "the result could not be read"}
+        return {"timeout": True} if self.stopped == "timeout" else {"raised": self.why(self.stopped)}
+
+    def why(self, stopped=None):
+        """Why the notebook did not run to its end (``stopped``, or the kernel's), or its values
+        cannot be read, in words; None if it did and they can."""
+        stopped = stopped or self.stopped
+        if stopped is None and self.unreadable:
+            return "the exported values could not be read"
+        if stopped is None and self.overflowed():
+            stopped = "printed"
+        return {None: None, "timeout": f"the notebook did not finish within {self.timeout:g} s",
+                "printed": f"the notebook printed more than {size_text(self.job['output'])}",
+                "died": "the kernel died (memory limit?)"}[stopped]
+
+    @staticmethod
+    def stopping(outcome):
+        """What a failed harness cell means for the kernel: None if it can go on.
+
+        ``outcome`` may be anything the kernel printed after the nonce (a dict without the
+        expected fields, a list...): only the harness's own words stop the kernel."""
+        if not isinstance(outcome, str):
+            return None
+        return {"timeout": "timeout", "overflow": "printed", "died": "died"}.get(outcome)
+
+    def overflowed(self):
+        """The kernel printed more than the cap (counted here, or by the kernel's preamble)."""
+        if self.cap.overflow:
+            return True
+        try:
+            return self.client.km.provisioner.process.poll() == OUTPUT_EXIT
+        except AttributeError:
+            return False
+
+    def harness(self, code):
+        """Run one harness cell; its result line, or "timeout" / "overflow" / "died" /
+        "nothing"."""
+        from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+        if self.deadline - time.monotonic() <= 0:
+            return "timeout"
+        cell = _nbformat.v4.new_code_cell(code)
+        self.nb.cells.append(cell)
+        try:
+            self.client.execute_cell(cell, len(self.nb.cells) - 1, store_history=False)
+        except CellTimeoutError:
+            return "timeout"
+        except DeadKernelError:
+            return "overflow" if self.overflowed() else "died"
+        except CellExecutionError:
+            return "nothing"
+        finally:
+            self.nb.cells.remove(cell)
+        return result_line(cell)
+
+
+def result_line(cell):
+    """The harness's result, the line of its cell's output that starts with the nonce, read
+    as JSON; "nothing" if there is none."""
     for output in cell.outputs:
         if output.get("output_type") == "stream" and output.get("name") == "stdout":
             for line in output.get("text", "").splitlines():
-                if line.startswith(nonce):
+                if line.startswith(_NONCE):
                     try:
-                        return json.loads(line[len(nonce):])
+                        return json.loads(line[len(_NONCE):])
                     except ValueError:
                         return "nothing"
     return "nothing"
@@ -484,16 +532,6 @@ try:
 finally:
     del _course_preamble
 """
-
-
-def overflowed(client):
-    """The kernel printed more than the cap (counted here, or by the kernel's preamble)."""
-    if client.overflow:
-        return True
-    try:
-        return client.km.provisioner.process.poll() == OUTPUT_EXIT
-    except AttributeError:
-        return False
 
 
 LOADER = """\
