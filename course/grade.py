@@ -78,8 +78,7 @@ def _same(a, b):
 
 
 def _one_line(text, limit=MESSAGE):
-    text = "".join(ch if ch.isprintable() else " " for ch in " ".join(str(text).split()))
-    return text if len(text) <= limit else text[:limit - 1] + "…"
+    return values.one_line(text, limit)
 
 
 def _decoded(data):

@@ -72,7 +72,7 @@ import math
 import re
 from dataclasses import dataclass
 
-__all__ = ["encode", "decode", "Unsupported", "Function", "MAX_ITEMS", "MAX_DEPTH"]
+__all__ = ["encode", "decode", "one_line", "Unsupported", "Function", "MAX_ITEMS", "MAX_DEPTH"]
 
 MAX_ITEMS = 1_000_000
 """Default cap on the nodes of one encoded value (encode) or one decoded value (decode)."""
@@ -465,78 +465,108 @@ class _Decoder:
         return _np_cast(np, dtype, values).reshape(shape)
 
     def sympy(self, node, depth):
+        """One sympy node, by the decoder of its tag (`SYMPY_NODES`)."""
         import sympy as sp
         self.count(1)
         self.depth(depth)
         tag, payload = _tagged(node, "sympy node")
-        kids = lambda items: [self.sympy(v, depth + 1) for v in items]  # noqa: E731
-        if tag == "Symbol":
-            fields = _fields(payload, "Symbol", ("name", "assumptions"))
-            name = fields["name"]
-            if type(name) is not str:
-                raise ValueError(f"Symbol name is not a string: {_show(name)}")
-            _name(name, "Symbol name")
-            assumptions = fields["assumptions"]
-            if type(assumptions) is not dict:
-                raise ValueError("Symbol assumptions are not an object")
-            from sympy.core.assumptions import _assume_defined
-            for key, value in assumptions.items():
-                if key not in _assume_defined:
-                    raise ValueError(f"unknown Symbol assumption {_show(key)}")
-                if type(value) is not bool:
-                    raise ValueError(f"Symbol assumption {key} is not true or false")
-            try:
-                return sp.Symbol(name, **assumptions)
-            except Exception as error:  # contradictory assumptions
-                raise ValueError(f"Symbol {_show(name)}: {_one_line(error)}") from None
-        if tag == "Integer":
-            return sp.Integer(_int(payload, "Integer"))
-        if tag == "Rational":
-            p, q = _pair(payload, "Rational")
-            p, q = _int(p, "Rational"), _int(q, "Rational")
-            if q == 0:
-                raise ValueError("Rational with denominator 0")
-            return sp.Rational(p, q)
-        if tag == "Float":
-            return _sympy_float(sp, payload)
-        if tag == "S":
-            if type(payload) is not str or payload not in NUMBER_SYMBOLS:
-                raise ValueError(f"unknown sympy number symbol {_show(payload)}")
-            return getattr(sp.S, payload)
-        if tag in ("Add", "Mul"):
-            args = kids(_list(payload, tag))
-            cls = sp.Add if tag == "Add" else sp.Mul
-            return _build(lambda: cls(*args, evaluate=False), tag)
-        if tag in ("Pow", "Eq"):
-            a, b = kids(_list(payload, tag, length=2))
-            cls = sp.Pow if tag == "Pow" else sp.Eq
-            return _build(lambda: cls(a, b, evaluate=False), tag)
-        if tag in ("sin", "cos"):
-            (arg,) = kids([payload])
-            cls = sp.sin if tag == "sin" else sp.cos
-            return _build(lambda: cls(arg, evaluate=False), tag)
-        if tag == "Matrix":
-            fields = _fields(payload, "Matrix", ("shape", "data", "mutable"))
-            rows, cols = _list(fields["shape"], "Matrix shape", length=2)
-            if type(rows) is not int or type(cols) is not int or rows < 0 or cols < 0:
-                raise ValueError(f"Matrix shape {_show(fields['shape'])} is not two sizes")
-            data = _list(fields["data"], "Matrix data")
-            if len(data) != rows * cols:
-                raise ValueError(f"Matrix of shape ({rows}, {cols}) holds {rows * cols} "
-                                 f"elements, its data {len(data)}")
-            if type(fields["mutable"]) is not bool:
-                raise ValueError("Matrix mutable is not true or false")
-            cls = sp.MutableDenseMatrix if fields["mutable"] else sp.ImmutableDenseMatrix
-            elements = kids(data)
-            return _build(lambda: cls(rows, cols, elements), "Matrix")
-        if tag == "Quaternion":
-            fields = _fields(payload, "Quaternion", ("components", "real_field"))
-            a, b, c, d = kids(_list(fields["components"], "Quaternion components", length=4))
-            if type(fields["real_field"]) is not bool:
-                raise ValueError("Quaternion real_field is not true or false")
-            return _build(lambda: sp.Quaternion(a, b, c, d, real_field=fields["real_field"]),
-                          "Quaternion")
-        raise ValueError(f"unknown sympy node {_show(tag)}")
+        if tag not in SYMPY_NODES:
+            raise ValueError(f"unknown sympy node {_show(tag)}")
+        return SYMPY_NODES[tag](self, sp, payload, depth)
+
+    def kids(self, items, depth):
+        return [self.sympy(item, depth + 1) for item in items]
+
+
+def _symbol(decoder, sp, payload, depth):
+    fields = _fields(payload, "Symbol", ("name", "assumptions"))
+    name, assumptions = fields["name"], fields["assumptions"]
+    if type(name) is not str:
+        raise ValueError(f"Symbol name is not a string: {_show(name)}")
+    _name(name, "Symbol name")
+    if type(assumptions) is not dict:
+        raise ValueError("Symbol assumptions are not an object")
+    for key, value in assumptions.items():
+        if key not in ASSUMPTIONS:
+            raise ValueError(f"unknown Symbol assumption {_show(key)}")
+        if type(value) is not bool:
+            raise ValueError(f"Symbol assumption {key} is not true or false")
+    return _build(lambda: sp.Symbol(name, **assumptions), f"Symbol {_show(name)}")
+
+
+def _rational(decoder, sp, payload, depth):
+    p, q = _pair(payload, "Rational")
+    p, q = _int(p, "Rational"), _int(q, "Rational")
+    if q == 0:
+        raise ValueError("Rational with denominator 0")
+    return sp.Rational(p, q)
+
+
+def _number_symbol(decoder, sp, payload, depth):
+    if type(payload) is not str or payload not in NUMBER_SYMBOLS:
+        raise ValueError(f"unknown sympy number symbol {_show(payload)}")
+    return getattr(sp.S, payload)
+
+
+def _operation(name, arity=None):
+    """The decoder of an operation node: its arguments (``arity`` of them, or a list; 1: the
+    payload is the one argument), rebuilt unevaluated."""
+    def decode(decoder, sp, payload, depth):
+        args = decoder.kids([payload] if arity == 1 else _list(payload, name, length=arity),
+                            depth)
+        return _build(lambda: getattr(sp, name)(*args, evaluate=False), name)
+    return decode
+
+
+def _matrix(decoder, sp, payload, depth):
+    fields = _fields(payload, "Matrix", ("shape", "data", "mutable"))
+    rows, cols = _list(fields["shape"], "Matrix shape", length=2)
+    if type(rows) is not int or type(cols) is not int or rows < 0 or cols < 0:
+        raise ValueError(f"Matrix shape {_show(fields['shape'])} is not two sizes")
+    data = _list(fields["data"], "Matrix data")
+    if len(data) != rows * cols:
+        raise ValueError(f"Matrix of shape ({rows}, {cols}) holds {rows * cols} "
+                         f"elements, its data {len(data)}")
+    if type(fields["mutable"]) is not bool:
+        raise ValueError("Matrix mutable is not true or false")
+    cls = sp.MutableDenseMatrix if fields["mutable"] else sp.ImmutableDenseMatrix
+    elements = decoder.kids(data, depth)
+    return _build(lambda: cls(rows, cols, elements), "Matrix")
+
+
+def _quaternion(decoder, sp, payload, depth):
+    fields = _fields(payload, "Quaternion", ("components", "real_field"))
+    a, b, c, d = decoder.kids(_list(fields["components"], "Quaternion components", length=4),
+                              depth)
+    if type(fields["real_field"]) is not bool:
+        raise ValueError("Quaternion real_field is not true or false")
+    return _build(lambda: sp.Quaternion(a, b, c, d, real_field=fields["real_field"]),
+                  "Quaternion")
+
+
+SYMPY_NODES = {
+    "Symbol": _symbol,
+    "Integer": lambda decoder, sp, payload, depth: sp.Integer(_int(payload, "Integer")),
+    "Rational": _rational,
+    "Float": lambda decoder, sp, payload, depth: _sympy_float(sp, payload),
+    "S": _number_symbol,
+    "Add": _operation("Add"), "Mul": _operation("Mul"),
+    "Pow": _operation("Pow", 2), "Eq": _operation("Eq", 2),
+    "sin": _operation("sin", 1), "cos": _operation("cos", 1),
+    "Matrix": _matrix,
+    "Quaternion": _quaternion,
+}
+"""The sympy nodes the format knows (see the module's docstring), each with its decoder:
+nothing else is ever rebuilt."""
+
+ASSUMPTIONS = (
+    "algebraic", "antihermitian", "commutative", "complex", "composite", "even",
+    "extended_negative", "extended_nonnegative", "extended_nonpositive", "extended_nonzero",
+    "extended_positive", "extended_real", "finite", "hermitian", "imaginary", "infinite",
+    "integer", "irrational", "negative", "noninteger", "nonnegative", "nonpositive", "nonzero",
+    "odd", "polar", "positive", "prime", "rational", "real", "transcendental", "zero",
+)
+"""The assumptions a decoded Symbol may carry: sympy's documented predicates of a Symbol."""
 
 
 def decode(data, *, max_nodes=MAX_ITEMS, max_depth=MAX_DEPTH):
@@ -669,7 +699,7 @@ def _build(make, what):
     try:
         return make()
     except (TypeError, ValueError, ArithmeticError, AttributeError) as error:
-        raise ValueError(f"{what} could not be built: {_one_line(error)}") from None
+        raise ValueError(f"{what} could not be built: {one_line(error, 200)}") from None
 
 
 def _hashable(items, what):
@@ -699,6 +729,12 @@ def _show(data):
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _one_line(error):
-    text = " ".join(str(error).split())
-    return text[:200] or type(error).__name__
+def one_line(text, limit=300):
+    """``text`` (or an exception) on one line of at most ``limit`` characters: its whitespace
+    collapsed, anything unprintable a space, the rest cut at ``…``; an exception without words
+    is its type's name. The one writer of such lines for the grader, the sandbox and its
+    runner."""
+    if isinstance(text, BaseException):
+        text = str(text) or type(text).__name__
+    text = "".join(ch if ch.isprintable() else " " for ch in " ".join(str(text).split()))
+    return text if len(text) <= limit else text[:limit - 1] + "…"

@@ -222,3 +222,13 @@ def test_depth_and_node_caps_when_decoding():
     with pytest.raises(ValueError, match="more than 10 nodes"):
         decode("x" * 2000, max_nodes=10)
     assert decode({"list": [None] * 10}, max_nodes=11) == [None] * 10
+
+
+def test_the_decoder_allows_exactly_sympys_assumptions_of_a_symbol():
+    """The decoder's list is its own (no private sympy name at the trust boundary); it holds
+    what this sympy knows, so that any symbol a student makes comes through."""
+    from sympy.core.assumptions import _assume_defined
+
+    from course.values import ASSUMPTIONS
+
+    assert set(ASSUMPTIONS) == set(_assume_defined)

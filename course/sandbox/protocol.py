@@ -153,11 +153,11 @@ def _guess_name(line, names):
     return None
 
 
-def _one_line(text, limit=300):
+def _text(text):
+    """A reason the runner gave, as one line (ValueError if it is not a string)."""
     if not isinstance(text, str):
         raise ValueError("a reason is not a string")
-    text = " ".join(text.split())
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return _values.one_line(text)
 
 
 def _check_record(record, name, run):
@@ -171,7 +171,7 @@ def _check_record(record, name, run):
     if type(ran) is not bool:
         raise ValueError("ran is not true or false")
     if why is not None:
-        why = _one_line(why)
+        why = _text(why)
     if ran != (why is None):
         raise ValueError("ran and why disagree")
     errors = record["errors"]
@@ -179,7 +179,7 @@ def _check_record(record, name, run):
             type(e) is dict and set(e) == {"cell", "error"} and type(e["cell"]) is int
             and e["cell"] >= 0 for e in errors):
         raise ValueError("errors is not a list of cells that raised")
-    errors = tuple((e["cell"], _one_line(e["error"])) for e in errors)
+    errors = tuple((e["cell"], _text(e["error"])) for e in errors)
     values = record["values"]
     if type(values) is not dict or not set(values) <= set(export_names):
         raise ValueError("values is not an object of the exported names")
@@ -209,7 +209,7 @@ def _check_call(entry):
     if key == "value":
         return {"value": value}
     if key == "raised":
-        return {"raised": _one_line(value)}
+        return {"raised": _text(value)}
     if key == "timeout" and value is True:
         return {"timeout": True}
     raise ValueError(f"a call result has the field {str(key)[:40]!r}")

@@ -61,6 +61,8 @@ import sys
 import time
 
 RESULT_FD = None  # where the result lines go (the original standard output)
+_nbformat = None  # nbformat, imported once the privileges are dropped
+_values = None  # course/values.py, loaded by its path (see load_values)
 
 
 def main(job_path):
@@ -84,8 +86,9 @@ def main(job_path):
     # seconds, so the runner does without it.
     sys.modules.setdefault("rfc3987_syntax", None)
     import nbformat  # imported only once the privileges are dropped
-    global _nbformat
+    global _nbformat, _values
     _nbformat = nbformat
+    _values = load_values(job["values"])
 
     for name, text in job["notebooks"]:
         try:
@@ -296,9 +299,20 @@ def write_line(record):
 
 
 def one_line(error, limit=300):
-    text = " ".join(str(error).split())
-    text = f"{type(error).__name__}: {text}" if text else type(error).__name__
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    """``Type: message`` of an exception, on one line (values.py's one_line)."""
+    text = str(error).strip()
+    return _values.one_line(f"{type(error).__name__}: {text}" if text else
+                            type(error).__name__, limit)
+
+
+def load_values(path):
+    """The values module (course/values.py, copied to ``path``), loaded by its path."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("_course_values", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module         # its dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
 
 
 def new_record(name, why=None):
