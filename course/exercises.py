@@ -18,7 +18,7 @@ Examples
 """
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from . import keys
 from .checks import after_due, homework
@@ -34,7 +34,10 @@ class Exercise:
     called ``check(*answers, *given)``. ``key()`` is the answer (one value per answer variable)
     on the 24 in quatlib's order, ``show(*answers)`` the HTML the answer key prints for it (None:
     the matrix numbers with their names); ``hidden``, if any, tests a function the student
-    wrote on cases they never saw (`course.keys.Hidden`). ``right`` and ``wrong`` hold
+    wrote on cases they never saw (`course.hidden.Hidden`). ``giveaways`` are what would tell a
+    student the answer before they solve it (its result, or the fact that gives it at once):
+    regular expressions, matched case-insensitively, that the tests look for in everything a
+    release holds and find in the instructor's notebooks. ``right`` and ``wrong`` hold
     ``(source of the answer cell, start of the check's message)`` pairs: forms of a right
     answer a student writes, and wrong answers, for the tests."""
 
@@ -46,8 +49,9 @@ class Exercise:
     show: Callable | None = None
     given: tuple = ()
     hidden: object = None
-    right: tuple = field(default=())
-    wrong: tuple = field(default=())
+    giveaways: tuple = ()
+    right: tuple = ()
+    wrong: tuple = ()
 
     def __post_init__(self):
         if getattr(self.check, "exercise", None) != self.id:
@@ -98,14 +102,19 @@ EXERCISES = (
                     ("import numpy as np\nterms = np.array([K[p, p] for p in range(4)])\n"
                      "total = sp.expand(terms.sum())", "correct: your four"),
                     ("terms = tuple(K[p, p] for p in range(4))\ntotal = K.trace()", "correct")),
+             giveaways=(r"sums? to (exactly )?4", r"add up to 4", r"sum is (exactly )?4",
+                        r"= 4 for (every|any)"),
              wrong=(("terms = [K[0, 0]] * 4\ntotal = 4", "terms[1] is not 4q_i²"),)),
     Exercise("1.2", NB01, ("least",), homework.check_least_pivot_term, keys.key_least_pivot_term,
              keys.show_least_pivot_term,
              right=(("least = total / 4", "correct: four terms"), ("least = 1.0", "correct"),
                     ("least = sp.Rational(4, 4)", "correct")),
+             giveaways=(r"largest (term |one )?is (at least|never below) 1",
+                        r"cannot all be below 1", r"never divides by zero", r"least = 1\b"),
              wrong=(("least = 0", "if the largest term were 0"),
                     ("least = 4", "the largest term can be less than 4"))),
     Exercise("2.1", NB02, ("my_24",), homework.check_24, keys.key_24, keys.show_24,
+             giveaways=(r"\+x \+z -y", r"\+y \+z \+x", r"-x -z -y", r"\+z -y \+x"),
              wrong=(("my_24 = [ql.from_axis_images(['+y', '-x', '+z'])] * 24",
                      "matrix 0 appears again as matrix 1"),)),
     Exercise("2.2", NB02, ("products",), homework.check_orthogonal, keys.key_orthogonal,
@@ -114,6 +123,8 @@ EXERCISES = (
                      "correct: M Mᵀ = I for all 24, exactly"),
                     ("products = np.einsum('nij,nkj->nik', np.array(my_24, dtype=float), "
                      "np.array(my_24, dtype=float))", "correct: M Mᵀ = I for all 24, to rounding")),
+             giveaways=(r"M Mᵀ = I for all 24", r"every (one|M) (is )?orthogonal",
+                        r"all 24 are orthogonal"),
              wrong=(("products = np.array(my_24) @ np.array(my_24)", "these are M M, not M Mᵀ"),)),
     Exercise("2.3", NB02, ("dets",), homework.check_determinants, keys.key_determinants,
              keys.show_determinants, given=MY_24,
@@ -122,9 +133,12 @@ EXERCISES = (
                     ("dets = [round(np.linalg.det(M)) for M in my_24]", "correct: det M of each"),
                     ("dets = np.linalg.det(np.array(my_24, dtype=float))",
                      "correct: det M of each of your 24, to rounding")),
+             giveaways=(r"\[1( 1){23}\]", r"det M = \+1 for (all|each of the) 24"),
              wrong=(("dets = [1] * 23 + [-1]", "det 23 is not det M of your matrix 23"),)),
     Exercise("2.4", NB02, ("kinds",), homework.check_kinds, keys.key_kinds, keys.show_kinds,
              given=MY_24,
+             giveaways=(r"\b1 identity, 6 quarter-turns?",
+                        r"'identity', 'quarter-turn', 'quarter-turn'"),
              wrong=(("kinds = ['identity'] * 24", "matrix 1 is no identity"),)),
     Exercise("3.1", NB03, ("q_hand",), homework.check_quaternion_by_hand, keys.key_by_hand,
              keys.show_by_hand,
@@ -132,6 +146,8 @@ EXERCISES = (
                     ("q_hand = np.array([[0], [0.707], [0.707], [0]])", "correct"),
                     ("q_hand = [0, 0.707, 0.707, 0]", "correct"),
                     ("q_hand = sp.Quaternion(0, sp.sqrt(2) / 2, sp.sqrt(2) / 2, 0)", "correct")),
+             giveaways=(r"√2/2, √2/2, 0\)", r"sqrt\(2\)/2, sqrt\(2\)/2, 0\)",
+                        r"0\.70710678\s*,?\s+0\.70710678\s*,?\s+0"),
              wrong=(("q_hand = [np.nan] * 4", "q has NaN or infinity"),)),
     Exercise("3.2", NB03, ("terms", "pivots"), homework.check_pivots, keys.key_pivots,
              keys.show_pivots, given=CUBE,
@@ -140,37 +156,57 @@ EXERCISES = (
                      "for M in cube]\n"
                      "pivots = [['q_s', 'q_i', 'q_j', 'q_k'][t.index(max(t))] for t in terms]",
                      "correct: q_s for 15"),),
+             giveaways=(r"q_s for 15", r"q_i for 5"),
              wrong=(("terms = np.ones((24, 4))\npivots = 'q_s'", "terms[0, 0] is not 4q_s²"),
                     ("terms = np.array([[1 + M[0, 0] + M[1, 1] + M[2, 2], 1 + M[0, 0] - M[1, 1] - "
                      "M[2, 2], 1 - M[0, 0] + M[1, 1] - M[2, 2], 1 - M[0, 0] - M[1, 1] + M[2, 2]] "
                      "for M in cube])\npivots = 'q_s'", "expected 24 pivots"))),
     Exercise("3.3", NB03, ("four_way",), homework.check_four_way_ties, keys.key_four_way_ties,
              keys.show_four_way_ties, given=CUBE,
+             giveaways=(r"third-turns? .{0,40}tie four ways", r"tie four ways.{0,40}third-turn",
+                        r"\b(8|eight) third-turns", r"10: \(1, 1, 1, 1\)"),
              wrong=(("four_way = {0: (1, 1, 1, 1)}", "matrix 0 does not tie four ways"),)),
     Exercise("3.4", NB03, ("e23", "q24"), homework.check_all_quaternions,
              keys.key_all_quaternions, keys.show_all_quaternions, given=CUBE,
              hidden=keys.HIDDEN_E23,
              right=((E23_LISTS, "correct: e23 gives the homework's q"),),
+             giveaways=(r"all 24 give R\(q\) = M",),
              wrong=(("e23 = lambda M: np.array([0.5, -0.5, -0.5, -0.5])\nq24 = None",
                      "e23 on Example E-4 as printed does not give the homework's q"),)),
     Exercise("3.5", NB03, ("fails",), homework.check_failing, keys.key_failing, given=CUBE,
              right=(("fails = {int(n) for n in np.flatnonzero(1 + np.trace(cube, axis1=1, axis2=2)"
                      " == 0)}", "correct: dividing by q_s fails"),),
+             giveaways=(r"\b(9|nine) half-turns", r"(every|each|all) half-turns?",
+                        r"the half-turns", r"7, 8, 9, 18", r"7[–-]9", r"18[–-]23",
+                        r"(fails?|breaks? down) (on|at) (a |the )?(half-turn|180)",
+                        r"cos\s*90°\s*=\s*0", r"breaks? down at 180", r"q_s = 0 at"),
              wrong=(("fails = [0]", "matrix 0 does not fail"),)),
     Exercise("3.6", NB03, ("pivot_fails",), homework.check_pivot_failing, keys.key_pivot_failing,
              keys.show_pivot_failing, given=CUBE,
              right=(("pivot_fails = np.array([], dtype=int)", "correct: the largest E-42 term"),
                     ("pivot_fails = set()", "correct")),
+             giveaways=(r"\bnone (of the 24 )?fails", r"no case fails", r"never fails",
+                        r"with the pivot, no\b"),
              wrong=(("pivot_fails = [7]", "matrix 7 does not fail"),)),
     Exercise("4.1", NB04, ("flips",), after_due.check_sign_flips, keys.key_sign_flips,
+             giveaways=(r"\b(7|seven) of the 24", r"each of the seven", r"2, 4, 6, 11",
+                        r"disagree in sign on", r"negative quarter-turns"),
              wrong=(("flips = [0]", "matrix 0 is not flipped"),)),
     Exercise("6.1", NB06, ("locked",), after_due.check_gimbal_locked, keys.key_gimbal_locked,
+             giveaways=(r"3, 4, 11, 12", r"\b(8|eight) of (the )?24\b", r"these (8|eight) have",
+                        r"onto (\$\\pm |±)Z"),
              wrong=(("locked = [0]", "matrix 0 is not locked"),)),
     Exercise("6.2", NB06, ("triples",), after_due.check_locked_angles, keys.key_locked_angles,
              keys.show_locked_angles,
+             giveaways=(r"ω\s*[−-]\s*κ\s*=\s*60", r"κ\s*\+\s*60", r"\(60(\.0*)?, -90",
+                        r"sin\(kappa - omega\)"),
              wrong=(("triples = [(0, 90, 0), (0, 90, 10)]", "triple 0 has φ = 90°"),)),
     Exercise("7.1", NB07, ("hughes_fails",), after_due.check_hughes_failures,
              keys.key_hughes_failures,
+             giveaways=(r"\b19,\s*21,?\s*(and\s*)?23\b",
+                        r"\+x\s*[-−]\s*y,\s*\+x\s*[-−]\s*z,?\s*(and\s*)?\+y\s*[-−]\s*z",
+                        r"fails on 3\b", r"mixed signs", r"opposite signs", r"mirrored axis",
+                        r"prediction = table"),
              wrong=(("hughes_fails = [0]", "matrix 0 is right"),)),
 )
 """Every exercise, in the order of the notebooks."""
@@ -188,6 +224,11 @@ def exercise(id):
 def exercises_of(notebook):
     """The exercises of one notebook (its file name), in order."""
     return [e for e in EXERCISES if e.notebook == notebook]
+
+
+def of_release(release):
+    """The exercises of the notebooks of a release (`course.edition.Release`), in order."""
+    return [e for e in EXERCISES if e.notebook in release.notebooks]
 
 
 def judge(e, answers, given, outcomes=None):

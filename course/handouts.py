@@ -57,7 +57,8 @@ from quatlib.explanation import formula
 from quatlib.relations import COMPONENTS
 
 from . import edition
-from .exercises import EXERCISES, exercises_of
+from . import exercises
+from .exercises import exercises_of
 from .keys import degrees, number, quaternion
 from .notebooks import NOTEBOOKS, Parser, UsageError, read_notebook, refuse_overlap, run, write_atomic
 
@@ -300,7 +301,7 @@ def answer_key_page(notebooks, facts):
     from markupsafe import Markup
     answered = []
     cube = ql.cube_rotations()                  # what the key's answers are on: quatlib's order
-    for e in EXERCISES:
+    for e in exercises.EXERCISES:
         heading = exercise_cells(notebooks[e.notebook], e)[0][1].splitlines()[0].lstrip("#").strip()
         answer = e.key()
         verdict = e.check(*answer, *[cube for _ in e.given])

@@ -7,14 +7,11 @@ a notebook would assign them; each ``show_*`` turns them into the HTML of the an
 """
 
 import html
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
 import quatlib as ql
 
-from .sandbox import Variable
 
 # --- how the key writes things --------------------------------------------------------------
 
@@ -157,49 +154,6 @@ def show_all_quaternions(e23, q24):
 
 # --- the hidden tests of a student's E.2.3 -----------------------------------------------------
 
-@dataclass(frozen=True)
-class Hidden:
-    """Cases a student never saw, for a function they wrote: ``function`` is its variable in
-    the notebook; ``cases()`` gives ``(description, input)`` pairs, each input one call, and
-    ``judge_one(returned, input)`` says in words what is wrong with what the function returned
-    (None: right). The function is also called on ``public()``'s inputs and on the notebook's
-    ``variables``, which the exercise's public check tries it on (`course.grade` replays them
-    to the check); only the cases count here. ``checked`` says what the public check tried, for
-    the verdict's words."""
-
-    function: str
-    cases: Callable
-    judge_one: Callable
-    public: Callable = tuple
-    variables: tuple = ()
-    checked: str = "its public check"
-
-    def inputs(self):
-        """Every input to call the function on, in order: the cases, the public check's
-        inputs, then a `Variable` for each of ``variables``."""
-        return ([x for _, x in self.cases()] + [x for _, x in self.public()]
-                + [Variable(name) for name in self.variables])
-
-    def judge(self, outcomes):
-        """``(failed, total)``: ``failed`` holds ``(description, what is wrong)`` for each case
-        that failed, in order. ``outcomes`` holds, per input of `inputs`, ``{"value": q}``,
-        ``{"raised": "TypeError: ..."}`` or ``{"timeout": True}``; None if they could not be
-        run (then every case failed)."""
-        cases = self.cases()
-        if outcomes is None or len(outcomes) != len(self.inputs()):
-            return [(what, "it could not be run") for what, _ in cases], len(cases)
-        failed = [(what, problem) for (what, x), outcome in zip(cases, outcomes)
-                  for problem in [self._problem(x, outcome)] if problem]
-        return failed, len(cases)
-
-    def _problem(self, x, outcome):
-        if "timeout" in outcome:
-            return "it did not finish in time"
-        if "raised" in outcome:
-            return f"it raised {outcome['raised'][:80]}"
-        return self.judge_one(outcome.get("value"), x)
-
-
 def _e23_cases():
     rng = np.random.default_rng(20130)
     cases = [("a random rotation", ql.to_matrix(q / np.linalg.norm(q)))
@@ -223,6 +177,7 @@ def _e23_cases():
 
 def _hidden_e23():
     from .checks.homework import drawn_cases, judge_e23
+    from .hidden import Hidden
     return Hidden("e23", _e23_cases, judge_e23, drawn_cases, ("cube",),
                   "the two worked examples, the check's own rotations and your 24")
 

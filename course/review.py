@@ -45,7 +45,7 @@ from pathlib import Path
 import nbformat
 
 from . import edition, intake
-from .exercises import EXERCISES
+from . import exercises
 from .notebooks import NOTEBOOKS, Parser, UsageError, read_notebook, refuse_overlap, run, \
     write_atomic
 
@@ -602,7 +602,7 @@ def functions_of(cell):
 def answer_variables(notebook):
     """``{variable: [exercise ids]}``: the answer variables of a notebook's exercises."""
     variables = {}
-    for e in EXERCISES:
+    for e in exercises.EXERCISES:
         if e.notebook == notebook:
             for name in e.answers:
                 variables.setdefault(name, []).append(e.id)

@@ -16,7 +16,7 @@ from conftest import answer_cell, honest_sources
 from course import values
 from course.edition import RELEASES
 from course.exercises import EXERCISES, exercises_of, judge
-from course.grade import Replay
+from course.hidden import Replay
 from course.sandbox import Variable
 
 HOMEWORK = RELEASES["homework"].notebooks

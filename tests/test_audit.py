@@ -1,7 +1,7 @@
 """course.audit: every adapter in quatlib's convention, where each library fails on the 24 (as
 notebook 07 explains), the 40-digit references and the errors against them (notebooks 04 and 07,
 the benchmark's figures), and exercise 7.1's self-check. (What would give 7.1's answer away is
-in test_releases.py's GIVEAWAYS, with every other exercise's.)"""
+in its declaration's giveaways, with every other exercise's.)"""
 
 import re
 import subprocess

@@ -13,7 +13,7 @@ from conftest import CUBE, honest_sources
 from course.checks import homework as hw
 from quatlib.relations import relation_entries
 from course.exercises import exercise, judge
-from course.grade import Replay
+from course.hidden import Replay
 from course.sandbox import Variable
 
 E = exercise("3.4")

@@ -14,6 +14,7 @@ from conftest import GRADED_WRONG, ROOT
 from course import grade
 from course import notebooks as nbtools
 from course.exercises import EXERCISES, exercise
+from course.hidden import Replay
 
 
 def row(graded, student):
@@ -191,7 +192,7 @@ def test_the_replay_gives_what_the_students_function_gave():
     inputs = hidden.inputs()
     outcomes = [{"value": np.full(np.shape(x)[:-2] + (4,), 0.5)} for x in inputs]
     outcomes[0] = {"raised": "TypeError: nope"}
-    replay = grade.Replay("e23", inputs, outcomes)
+    replay = Replay("e23", inputs, outcomes)
     assert (replay(inputs[1]) == 0.5).all()
     with pytest.raises(RuntimeError, match="TypeError: nope"):
         replay(inputs[0])

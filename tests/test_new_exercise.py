@@ -39,15 +39,16 @@ def check_nine(answer):
 
 @pytest.fixture()
 def throwaway(monkeypatch, tmp_path):
-    """Exercise 9.1 registered and declared, and its notebook, for the length of one test."""
+    """Exercise 9.1 declared and its check registered, for the length of one test: the two
+    registries (`course.exercises.EXERCISES`, `course.checks.CHECKS`) and nothing else; and
+    its notebook."""
     monkeypatch.setitem(checks.CHECKS, "9.1", check_nine)
     check_nine.exercise = "9.1"
     declared = exercises.Exercise("9.1", NOTEBOOK, ("answer",), check_nine, lambda: (9,),
                                   lambda answer: f"<p>three squared is {answer}</p>",
+                                  giveaways=(r"three squared is 9",),
                                   wrong=(("answer = 8", "8 is not three squared"),))
-    everything = exercises.EXERCISES + (declared,)
-    for module in (exercises, grade, handouts):
-        monkeypatch.setattr(module, "EXERCISES", everything)
+    monkeypatch.setattr(exercises, "EXERCISES", exercises.EXERCISES + (declared,))
     nb = new_notebook(cells=[
         new_markdown_cell("# 09 — A throwaway"),
         new_code_cell("from course import check"),
@@ -55,6 +56,7 @@ def throwaway(monkeypatch, tmp_path):
         new_code_cell("answer = None  # a number"),
         new_code_cell('check("9.1", answer)'),
         new_code_cell('answer = 3 ** 2\ncheck("9.1", answer)', metadata={"tags": ["solution"]}),
+        new_markdown_cell("Three squared is 9.", metadata={"tags": ["solution"]}),
     ])
     return declared, nb
 
@@ -98,3 +100,20 @@ def test_it_is_left_out_of_a_release(throwaway, tmp_path, monkeypatch):
         edition.build(out, release, notebooks=notebooks)
         assert not (out / "notebooks" / NOTEBOOK).exists()
         assert not any("9.1" in p.read_text(encoding="utf-8") for p in out.rglob("*.py"))
+
+
+def test_its_giveaways_are_looked_for(throwaway, tmp_path, monkeypatch):
+    """The release tests read each exercise's giveaways from its declaration: they find 9.1's
+    in its instructor notebook, and in no release (which leaves the notebook out)."""
+    from test_releases import giveaways_in, notebook_texts, release_texts
+
+    declared, nb = throwaway
+    assert ("9.1", "Three squared is 9") in [
+        found for _, text in notebook_texts(nb) for found in giveaways_in(text)]
+    notebooks = tmp_path / "notebooks"
+    shutil.copytree(ROOT / "notebooks", notebooks)
+    nbformat.write(nb, notebooks / NOTEBOOK)
+    out = tmp_path / "homework"
+    edition.build(out, "homework", notebooks=notebooks)
+    assert [found for _, _, text in release_texts(out) for found in giveaways_in(text)
+            if found[0] == "9.1"] == []

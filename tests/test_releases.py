@@ -19,50 +19,24 @@ import nbformat
 import pytest
 
 from conftest import ROOT
-from course import edition
+from course import edition, exercises
 from course import notebooks as nbtools
 from course.exercises import EXERCISES, exercises_of
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 RELEASES = list(edition.RELEASES)
 
-GIVEAWAYS = {
-    # What would tell a student the answer of an exercise before they solve it: its result,
-    # or the fact that gives it at once. Matched case-insensitively.
-    "1.1": [r"sums? to (exactly )?4", r"add up to 4", r"sum is (exactly )?4", r"= 4 for (every|any)"],
-    "1.2": [r"largest (term |one )?is (at least|never below) 1", r"cannot all be below 1",
-            r"never divides by zero", r"least = 1\b"],
-    "2.1": [r"\+x \+z -y", r"\+y \+z \+x", r"-x -z -y", r"\+z -y \+x"],
-    "2.2": [r"M Mᵀ = I for all 24", r"every (one|M) (is )?orthogonal", r"all 24 are orthogonal"],
-    "2.3": [r"\[1( 1){23}\]", r"det M = \+1 for (all|each of the) 24"],
-    "2.4": [r"\b1 identity, 6 quarter-turns?", r"'identity', 'quarter-turn', 'quarter-turn'"],
-    "3.1": [r"√2/2, √2/2, 0\)", r"sqrt\(2\)/2, sqrt\(2\)/2, 0\)", r"0\.70710678\s*,?\s+0\.70710678\s*,?\s+0"],
-    "3.2": [r"q_s for 15", r"q_i for 5"],
-    "3.3": [r"third-turns? .{0,40}tie four ways", r"tie four ways.{0,40}third-turn",
-            r"\b(8|eight) third-turns", r"10: \(1, 1, 1, 1\)"],
-    "3.4": [r"all 24 give R\(q\) = M"],
-    "3.5": [r"\b(9|nine) half-turns", r"(every|each|all) half-turns?", r"the half-turns",
-            r"7, 8, 9, 18", r"7[–-]9", r"18[–-]23", r"(fails?|breaks? down) (on|at) (a |the )?(half-turn|180)",
-            r"cos\s*90°\s*=\s*0", r"breaks? down at 180", r"q_s = 0 at"],
-    "3.6": [r"\bnone (of the 24 )?fails", r"no case fails", r"never fails", r"with the pivot, no\b"],
-    "4.1": [r"\b(7|seven) of the 24", r"each of the seven", r"2, 4, 6, 11", r"disagree in sign on",
-            r"negative quarter-turns"],
-    "6.1": [r"3, 4, 11, 12", r"\b(8|eight) of (the )?24\b", r"these (8|eight) have",
-            r"onto (\$\\pm |±)Z"],
-    "6.2": [r"ω\s*[−-]\s*κ\s*=\s*60", r"κ\s*\+\s*60", r"\(60(\.0*)?, -90", r"sin\(kappa - omega\)"],
-    "7.1": [r"\b19,\s*21,?\s*(and\s*)?23\b", r"\+x\s*[-−]\s*y,\s*\+x\s*[-−]\s*z,?\s*(and\s*)?\+y\s*[-−]\s*z",
-            r"fails on 3\b", r"mixed signs", r"opposite signs", r"mirrored axis",
-            r"prediction = table"],
-}
+GIVEAWAYS = {e.id: e.giveaways for e in EXERCISES}  # the declared ones, by id
+"""What would tell a student each exercise's answer (`course.exercises.Exercise.giveaways`)."""
 
 
-def test_every_exercise_has_giveaways():
-    assert set(GIVEAWAYS) == {e.id for e in EXERCISES}
+def test_every_exercise_declares_its_giveaways():
+    assert all(e.giveaways for e in EXERCISES)
 
 
 def giveaways_in(text):
-    """(exercise id, the phrase found) for every giveaway in ``text``."""
-    return [(i, m.group(0)) for i, patterns in GIVEAWAYS.items() for p in patterns
+    """(exercise id, the phrase found) for every declared giveaway in ``text``."""
+    return [(e.id, m.group(0)) for e in exercises.EXERCISES for p in e.giveaways
             for m in [re.search(p, text, re.IGNORECASE)] if m]
 
 

@@ -1,0 +1,221 @@
+"""How one student's run becomes verdicts: each notebook's run read strictly (:class:`Handed`:
+its values decoded, where each of its cells stands), then each exercise decided in one place
+(:func:`verdict`): "missing", "error" or judged by its check and its hidden cases.
+
+An error costs only what it touches: an exercise is "error" only where one of its own cells
+raised (under its heading, or assigning one of its answers), where what it needs was never
+defined because the cell that assigns it raised, where its notebook stopped or was refused,
+or where its code imports a package the release does not have.
+"""
+
+import ast
+import re
+from dataclasses import dataclass
+
+import nbformat
+
+from . import values
+from .exercises import STATUSES, exercise, judge, of_release
+from .hidden import Replay
+
+MESSAGE = 600
+"""Characters of a verdict's message kept in the feedback (the rest is cut, marked …)."""
+
+
+def _one_line(text, limit=MESSAGE):
+    return values.one_line(text, limit)
+
+
+@dataclass(frozen=True)
+class Graded:
+    """One student's grading: ``verdicts`` ``{exercise id: (status, message)}``, and ``notes``,
+    a line for each cell that raised (whether or not an exercise was its)."""
+
+    verdicts: dict
+    notes: tuple = ()
+
+
+def _decoded(data):
+    """An exported value decoded, or ValueError with why it cannot be read."""
+    value = values.decode(data)
+    if isinstance(value, values.Unsupported):
+        raise ValueError(f"a value the grader cannot read ({value.description})")
+    return value
+
+
+MISSING_MODULE = re.compile(r"No module named '([\w.]+)'")
+
+
+def missing_package(text):
+    """The package a "No module named 'X'" in ``text`` names (its top-level name), or None."""
+    found = MISSING_MODULE.search(str(text))
+    return found.group(1).split(".")[0] if found else None
+
+
+class Handed:
+    """One notebook of a student as graded: what its run gave, read strictly, and where each
+    of its cells stands (under which heading, in which exercise's section)."""
+
+    def __init__(self, text, result, exercises):
+        self.result = result
+        self.values, self.unreadable, self.outcomes = {}, {}, {}
+        for variable, data in result.values.items():
+            try:
+                self.values[variable] = _decoded(data)
+            except ValueError as error:
+                self.unreadable[variable] = _one_line(error)
+        for e in exercises:
+            if e.hidden is not None and e.hidden.function in result.calls:
+                self.outcomes[e.id] = [self._outcome(o) for o in result.calls[e.hidden.function]]
+                if isinstance(self.values.get(e.hidden.function), values.Function):
+                    self.values[e.hidden.function] = Replay(
+                        e.hidden.function, e.hidden.inputs(), self.outcomes[e.id], self.values)
+        self.cells = _cells(text)
+
+    @staticmethod
+    def _outcome(outcome):
+        if isinstance(outcome, dict) and "value" in outcome:
+            try:
+                return {"value": _decoded(outcome["value"])}
+            except ValueError as error:
+                return {"raised": f"a result the grader cannot read: {error}"}
+        return outcome if isinstance(outcome, dict) else {"raised": "?"}
+
+    def everything_raised(self):
+        """``(where, error)`` of every cell that raised, in order."""
+        return [(self._where(index), error) for index, error in self.result.errors]
+
+    def _where(self, index):
+        cell = self.cells[index] if index < len(self.cells) else None
+        return f"the cell `{cell.first}` under “{cell.heading}”" if cell else f"cell {index}"
+
+    def raised(self, e=None, assigning=None):
+        """``(where, error)`` of the first cell that raised among exercise ``e``'s own cells
+        (its section, or a cell that assigns one of its answers), or among the cells that
+        assign the name ``assigning``; None if none did."""
+        for index, error in self.result.errors:
+            cell = self.cells[index] if index < len(self.cells) else None
+            if cell is None:
+                continue
+            if e is not None and (cell.section == e.id or set(e.answers) & cell.assigns) or \
+                    assigning in cell.assigns:
+                return self._where(index), error
+        return None
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A code cell as the grader reads it: its first line, the heading it is under, the
+    exercise whose section it is in (None: no exercise's), the names it assigns."""
+
+    first: str
+    heading: str
+    section: str | None
+    assigns: frozenset
+
+
+EXERCISE_HEADING = re.compile(r"^###\s+Exercise\s+(\d+\.\d+)")
+
+
+def _cells(text):
+    """The notebook's cells as `Cell` (markdown cells as None), in order; [] if unreadable."""
+    try:
+        nb = nbformat.reads(text, as_version=4)
+    except Exception:                                    # the runner said why already
+        return []
+    cells, heading, section = [], "the top of the notebook", None
+    for cell in nb.cells:
+        lines = [line.strip() for line in cell.source.splitlines() if line.strip()]
+        if cell.cell_type == "markdown":
+            headings = [line for line in lines if re.match(r"#{1,3}\s", line)]
+            if headings:
+                heading = headings[-1].lstrip("#").strip()
+                found = EXERCISE_HEADING.match(headings[-1])
+                section = found.group(1) if found else None
+            cells.append(None)
+            continue
+        cells.append(Cell(_one_line(lines[0] if lines else "", 80), _one_line(heading, 100),
+                          section, _assigned(cell.source)))
+    return cells
+
+
+def _assigned(source):
+    """The names a cell's code assigns or defines at its top level (empty if it does not parse)."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return frozenset()
+    names = set()
+    for node in tree.body:
+        targets = node.targets if isinstance(node, ast.Assign) else \
+            [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else []
+        for target in targets:
+            names |= {n.id for n in ast.walk(target) if isinstance(n, ast.Name)}
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+    return frozenset(names)
+
+
+def verdict(e, student, handed):
+    """``(status, message)`` of exercise ``e``: the one place that decides "missing" and
+    "error" (the notebook was not handed in, was refused, stopped, or the exercise's own cell
+    raised, or what it needs was never defined because a cell raised), then judges it."""
+    if e.notebook not in handed:
+        refused = [p for p in student.problems  # refused, not merely absent
+                   if e.notebook in p and p != f"{e.notebook}: not found"]
+        return ("error", refused[0]) if refused else ("missing", f"{e.notebook} was not handed in")
+    notebook = handed[e.notebook]
+    if not notebook.result.ran:
+        return "error", f"{e.notebook}: {notebook.result.why}"
+    own = notebook.raised(e)
+    if own:
+        return "error", f"{own[0]} raised {own[1]}"
+    bad = [a for a in e.answers if a in notebook.unreadable]
+    if bad:
+        return "error", f"{bad[0]} could not be read: {notebook.unreadable[bad[0]]}"
+    absent = [a for a in e.answers if a not in notebook.values]
+    if absent:
+        return _undefined(absent[0], notebook)
+    given = []
+    for _, source in e.given:
+        earlier, name = handed.get(exercise(source).notebook), exercise(source).answers[0]
+        if earlier is not None and name not in earlier.values and earlier.raised(assigning=name):
+            return _undefined(name, earlier)
+        given.append(earlier.values.get(name) if earlier else None)
+    return judge(e, [notebook.values[a] for a in e.answers], given, notebook.outcomes.get(e.id))
+
+
+def _undefined(name, notebook):
+    """The verdict when ``name`` is not defined in ``notebook``: an error if a cell that
+    assigns it raised, else not attempted."""
+    raised = notebook.raised(assigning=name)
+    if raised:
+        return "error", f"{name} was never defined: {raised[0]} raised {raised[1]}"
+    return "not attempted", f"not attempted yet: the notebook defines no {name}"
+
+
+def _final(status, message, release):
+    """The verdict as the gradebook keeps it: a known status, one line, and a package the
+    release does not have named as such (an error, whatever the check said)."""
+    package = missing_package(message)
+    if package:
+        status, message = "error", (f"{package} is not part of the {release.name} release's "
+                                    f"environment: grading runs only the packages it installs "
+                                    f"(its environment.txt); {message}")
+    return (status if status in STATUSES else "error"), _one_line(message)
+
+
+def graded(student, handed, release):
+    """The `Graded` of a `course.intake.Student`, from ``handed``, ``{notebook: Handed}`` of
+    the notebooks of ``release`` they handed in."""
+    notes = tuple(_one_line(f"{n}: {where} raised {error}") for n, notebook in handed.items()
+                  for where, error in notebook.everything_raised())
+    return Graded({e.id: _final(*verdict(e, student, handed), release)
+                   for e in of_release(release)}, notes)
+
+
+def failed(release, error):
+    """The `Graded` of a student whose grading itself failed: every exercise an error, saying
+    so (the class goes on)."""
+    why = _one_line(f"grading this student failed: {type(error).__name__}: {error}")
+    return Graded({e.id: ("error", why) for e in of_release(release)})
