@@ -71,7 +71,9 @@ AFTER_DUE_LIBRARY = HOMEWORK_LIBRARY + (
 
 INSTRUCTOR_ONLY = (
     "course/exercises.py", "course/keys.py", "course/demo.py", "course/edition.py",
-    "course/grade.py", "course/handouts.py", "course/slides.py", "course/notebooks.py",
+    "course/grade.py", "course/handouts/__init__.py", "course/handouts/__main__.py",
+    "course/handouts/browser.py", "course/handouts/command.py", "course/handouts/pages.py",
+    "course/handouts/printed.py", "course/handouts/tex.py", "course/slides.py", "course/notebooks.py",
     "course/intake.py", "course/sandbox/__init__.py", "course/sandbox/available.py",
     "course/sandbox/bwrap.py", "course/sandbox/limits.py", "course/sandbox/protocol.py",
     "course/sandbox/run.py", "course/sandbox/runner.py", "course/sandbox/view.py", "course/values.py",
@@ -93,8 +95,8 @@ RELEASES = {
         "`ql.symbolic.pivot_formulas(p)`; the same written once for numbers: "
         "`quatlib.relations`\n"
         "- writing matrices down by inspection: `ql.from_axis_images`, and `ql.det_exact`\n"
-        "- plots of the numbers you computed: `course.plots.your_terms` (your terms and "
-        "pivots of exercise 3.2), `your_sweep` (what your e23 gives along a full turn), "
+        "- plots of the numbers you computed: `course.plots.your_terms` (your E-42 terms "
+        "and pivots), `your_sweep` (what your e23 gives along a full turn), "
         "`plot_terms`, `plot_terms_vs_angle`, `show`\n"
         "- your own 24, from notebook 02 to 03: `save_24`, `load_24` (`course.work`)\n"
         "- the self-checks: `check(...)`\n\n"
@@ -162,10 +164,17 @@ def _template(name):
 
 
 def readme(release):
-    """The release's README: install, open, the notebooks, what you may use, checks, handing in."""
-    names = ", ".join(Path(name).stem for name in release.notebooks)
-    return _template("release-README.md").format(release=release.name, notebooks=names,
-                                                  tools=release.tools)
+    """The release's README: install, open, the notebooks, what you may use, checks, handing
+    in; what it says of particular exercises comes from their declarations."""
+    from .exercises import of_release
+
+    mine = of_release(release)
+    hidden = "".join(f" Your function `{e.hidden.function}` of exercise {e.id} is also run on "
+                     "matrices you have not seen." for e in mine if e.hidden is not None)
+    return _template("release-README.md").format(
+        release=release.name, notebooks=", ".join(Path(n).stem for n in release.notebooks),
+        notebooks_files=", ".join(f"`{n}`" for n in release.notebooks), tools=release.tools,
+        hint_example=mine[0].call[:-1] + ", hint=True)", hidden=hidden)
 
 
 def pyproject(release):

@@ -183,7 +183,7 @@ def _hidden_e23():
 
 
 HIDDEN_E23 = _hidden_e23()
-"""Exercise 3.4's hidden cases: random rotations, rotations 1e-9 short of and past a half-turn
+"""The hidden cases of a student's e23: random rotations, rotations 1e-9 short of and past a half-turn
 about face, edge, diagonal and random axes, the homework's Example ① and Example E-4 as
 printed, the 24 in another order, and a stack; judged as the public check judges (`judge_e23`).
 The function also runs on the public check's own draws and on the notebook's ``cube``, so that

@@ -202,7 +202,7 @@ def _pivot_number(p):
 
 
 def your_terms(terms, pivots):
-    """Bar charts of your E-42 terms of each of your matrices (exercise 3.2), with the pivot you
+    """Bar charts of your E-42 terms of each of your matrices, with the pivot you
     chose for each drawn solid: a Figure, or None, saying why, while ``terms`` and ``pivots``
     are not yet numbers of one shape (n, 4) and n pivots. It draws what you computed, as you
     computed it: a wrong term or pivot shows as it is."""
@@ -215,7 +215,7 @@ def your_terms(terms, pivots):
         terms, pivots = None, []
     if terms is None or terms.ndim != 2 or terms.shape[1] != 4 or len(pivots) != len(terms) \
             or None in pivots or not np.isfinite(terms).all() or not 0 < len(terms) <= 48:
-        print("nothing to draw yet: your terms (n, 4) and pivots of exercise 3.2 come first")
+        print("nothing to draw yet: your terms, shape (n, 4), and your n pivots come first")
         return None
     rows = -(-len(terms) // 6)
     fig = Figure(figsize=(12, 2.4 * rows), layout="constrained")
@@ -237,7 +237,7 @@ def your_sweep(e23, axis, *, step=0.5):
     from quatlib.quaternion import from_axis_angle, to_matrix
 
     if not callable(e23):
-        print("nothing to draw yet: your function e23 of exercise 3.4 comes first")
+        print("nothing to draw yet: your function e23 comes first")
         return None
     angles = np.radians(np.arange(0, 360 + step / 2, step))
     matrices = to_matrix(from_axis_angle(axis, angles))

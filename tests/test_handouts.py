@@ -8,6 +8,7 @@ tests are skipped, unless QUATLIB_BROWSER=required (as .ci/run sets it), when th
 """
 
 import os
+import html
 import re
 import shutil
 import subprocess
@@ -202,7 +203,7 @@ def squeeze(text):
 
 
 def q_text(q):
-    """An exact q as the handouts write it, independently of handouts.py: (1/2, −√2/2, 0, 0)."""
+    """An exact q as the handouts write it, independently of course.handouts: (1/2, −√2/2, 0, 0)."""
     def one(x):
         x = float(x)
         for value, text in ((0.5, "1/2"), (np.sqrt(0.5), "√2/2"), (1, "1"), (0, "0")):
@@ -255,34 +256,14 @@ def test_the_homework_asks_and_does_not_answer(pdfs, built):
 
 
 def answer_texts(e):
-    """What the answer key must say for exercise ``e``, from its answer (Exercise.key)."""
-    value = e.key()[-1]
-    names = ql.cube_names()
-    if e.id == "1.1":
-        return ["sumto4"]
-    if e.id == "1.2":
-        return ["thelargestisatleasttheirmean,1"]
-    if e.id == "2.3":
-        return ["detM=+1foreachofthe24"]
-    if e.id == "2.4":
-        return ["1identity,6quarter-turn,3facehalf-turn,8third-turn,6edgehalf-turn"]
-    if e.id == "3.6":
-        return ["None:thelargestE-42termisatleast1"]
-    if e.id in ("2.1", "3.4"):
-        return ["tableabove"]
-    if e.id == "2.2":
-        return ["everyproductisexactlytheidentity"]
-    if e.id == "3.1":
-        return ["q_hand=" + q_text(value)]
-    if e.id == "3.2":
-        return [f"{c}:" + ",".join(str(n) for n in range(24) if value[n] == p)
-                for p, c in enumerate(ql.COMPONENTS)]
-    if e.id == "3.3":
-        return [f"{n}:(" + ",".join(f"{s:+d}" for s in signs) + ")" for n, signs in value.items()]
-    if e.id == "6.2":
-        return ["(ω,φ,κ)=(" + ",".join(f"{round(a, 9) + 0.0:g}°".replace("-", "−") for a in t)
-                + ")" for t in value]
-    return [",".join(map(str, value)) + "(" + ";".join(f"{n}:{names[n]}" for n in value) + ")"]
+    """What the answer key must say for exercise ``e``: the words of its declared display of
+    its declared answer (``Exercise.shown(*Exercise.key())``), outside its math, which the PDF
+    holds typeset."""
+    shown = e.shown(*e.key())
+    shown = re.sub(r'<div class="math-display">.*?</div>|\$[^$]*\$', "|", shown, flags=re.S)
+    words = html.unescape(re.sub(r"<[^>]+>", "|", shown))
+    parts = (squeeze(p).strip(":;,.()") for p in words.split("|"))
+    return [part for part in parts if len(part) >= 6]
 
 
 @browser
@@ -350,7 +331,7 @@ def small_notebook():
 
 
 def test_a_notebook_page_has_alt_text_notes_and_a_note_for_the_widget(caplog):
-    exporter = handouts._exporter()
+    exporter = handouts.exporter()
     with caplog.at_level("WARNING"):
         text = handouts.notebook_page(exporter, small_notebook(), "small")
     assert "Alternative text is missing" not in caplog.text
@@ -369,7 +350,7 @@ def test_nbconvert_warns_of_a_figure_without_alt_text(caplog):
     nb = small_notebook()
     del nb.cells[2].outputs[0].metadata["image/png"]
     with caplog.at_level("WARNING"):
-        text = handouts.notebook_page(handouts._exporter(), nb, "small")
+        text = handouts.notebook_page(handouts.exporter(), nb, "small")
     assert "Alternative text is missing on 1 image(s)" in caplog.text
     assert f'alt="{NO_ALT}"' in text
 
@@ -385,7 +366,7 @@ def test_the_student_pages_drop_speaker_notes():
 def test_a_small_notebook_typesets_offline(chromium, chromium_page, tmp_path):
     """The small notebook through the browser pass: its page, opened from disk offline,
     shows the math, the figure with its alt, the notes, no script."""
-    exporter = handouts._exporter()
+    exporter = handouts.exporter()
     text = handouts.notebook_page(exporter, small_notebook(), "small")
     typeset = chromium.typeset(text, "small")
     path = tmp_path / "small.html"
@@ -471,7 +452,9 @@ def test_a_failed_build_leaves_every_file_whole(tmp_path, monkeypatch):
     third = out / "html" / "instructor" / "03_extracting_quaternions.html"
     third.parent.mkdir(parents=True)
     third.write_text("old", encoding="utf-8")
-    monkeypatch.setattr(handouts, "Browser", FailingBrowser)
+    from course.handouts import command
+
+    monkeypatch.setattr(command, "Browser", FailingBrowser)
     with pytest.raises(RuntimeError, match="the browser stopped"):
         handouts.build(out)
     assert third.read_text(encoding="utf-8") == "old"

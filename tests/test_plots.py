@@ -166,7 +166,7 @@ def test_your_sweep_draws_4q_squared_of_what_e23_gives(capsys):
     assert len(lines[0].get_xdata()) == 13
     q = ql.from_matrix(ql.to_matrix(ql.from_axis_angle((1, 2, 3), np.radians(np.arange(0, 361, 30)))))
     assert_allclose(np.array([line.get_ydata() for line in lines]).T, 4 * q ** 2, atol=1e-12)
-    for e23, said in ((None, "your function e23 of exercise 3.4 comes first"),
+    for e23, said in ((None, "your function e23 comes first"),
                       (lambda M: 1 / 0, "raised ZeroDivisionError: division by zero"),
                       (lambda M: M[0], "gave shape (3, 3), not (13, 4)")):
         assert plots.your_sweep(e23, (1, 2, 3), step=30) is None
