@@ -340,10 +340,37 @@ def _pre(lines, css_class):
             + html.escape("\n".join(lines)) + "</pre>")
 
 
+def html_style(exact):
+    """How the steps of E.2.3 are written in HTML: quatlib's text (`quatlib.explanation.style`),
+    escaped, with tags for the sub- and superscripts."""
+    from quatlib.explanation import style
+
+    s = style(exact, "text")
+    number, decimal = s.number, s.decimal
+
+    def name(c):
+        return f"q<sub>{c[2:]}</sub>"
+    s.number = lambda x: html.escape(number(x))
+    s.decimal = lambda x: html.escape(decimal(x))
+    s.text, s.name = html.escape, name
+    s.square = lambda c: f"4{name(c)}<sup>2</sup>"
+    s.product = lambda a, b: f"4{name(a)} {name(b)}"
+    s.m = lambda r, c: f"m<sub>{r + 1}{c + 1}</sub>"
+    s.implies, s.indent, s.gap = " ⇒ ", "&emsp;", "&emsp;"
+    return s
+
+
+def steps_html(explanation):
+    """The steps of an `quatlib.explanation.Explanation` as HTML: one ``<div>`` a line, in a
+    ``<div class="e23-steps">``; no script, no style sheet needed."""
+    lines = explanation.lines(html_style(explanation.exact))
+    return '<div class="e23-steps">' + "".join(f"<div>{line}</div>" for line in lines) + "</div>"
+
+
 def _box(explanation, css_class, after=()):
-    """`Explanation.html` (one ``<div>`` a line) in a box of class ``css_class``, then the
-    text lines ``after``."""
-    return (f'<div class="{css_class}" style="{STEPS_STYLE}">' + explanation.html()
+    """`steps_html` (one ``<div>`` a line) in a box of class ``css_class``, then the text
+    lines ``after``."""
+    return (f'<div class="{css_class}" style="{STEPS_STYLE}">' + steps_html(explanation)
             + "".join(f"<div>{html.escape(line)}</div>" for line in after) + "</div>")
 
 

@@ -7,7 +7,6 @@ ways: plain text (``str``), LaTeX (`Explanation.latex`, which JupyterLab shows) 
 (`Explanation.html`, for a page or a widget).
 """
 
-import html
 import re
 import sys
 from dataclasses import dataclass
@@ -19,7 +18,7 @@ import numpy as np
 from .relations import COMPONENTS, FORMULAS, relation_entries
 from .validation import TOL, as_rotation, check_pivot
 
-__all__ = ["DIGITS", "Explanation", "explain", "formula"]
+__all__ = ["DIGITS", "Explanation", "explain", "formula", "style"]
 
 DIGITS = 8
 """Significant digits of the decimals shown for a float matrix."""
@@ -77,29 +76,27 @@ class Explanation:
     q: tuple | None
 
     def __str__(self):
-        return "\n".join(_lines(self, _style(self.exact, "text")))
+        return "\n".join(_lines(self, style(self.exact, "text")))
 
     __repr__ = __str__
 
     @property
     def choice(self):
         """Which component is the pivot, and why (largest, tie rule, forced): one line of text."""
-        return _choice(self, _style(self.exact, "text"))
+        return _choice(self, style(self.exact, "text"))
 
     def latex(self):
         """The steps as one LaTeX display, ``$$\\begin{aligned} ... \\end{aligned}$$``."""
-        lines = _lines(self, _style(self.exact, "latex"))
+        lines = _lines(self, style(self.exact, "latex"))
         body = " \\\\\n".join("& " + line for line in lines)
         return f"$$\\begin{{aligned}}\n{body}\n\\end{{aligned}}$$"
 
     _repr_latex_ = latex
 
-    def html(self):
-        """The steps as HTML: one ``<div>`` a line, subscripts and superscripts as tags, in a
-        ``<div class="e23-steps">``; no script, no style sheet needed."""
-        lines = _lines(self, _style(self.exact, "html"))
-        return ('<div class="e23-steps">' + "".join(f"<div>{line}</div>" for line in lines)
-                + "</div>")
+    def lines(self, writer=None):
+        """The steps, one line each, written by ``writer`` (a `style`, or one made from it):
+        plain text by default."""
+        return list(_lines(self, writer or style(self.exact, "text")))
 
 
 def explain(M, *, pivot=None, tol=TOL):
@@ -203,57 +200,55 @@ def _is_sum(text):
     return False
 
 
-def _style(exact, kind):
-    """How the pieces of a step are written: ``kind`` "text", "latex" or "html"."""
+def style(exact, kind="text"):
+    """How the pieces of a step are written: ``kind`` "text" or "latex", numbers ``exact``
+    (sympy) or decimals. The namespace's functions (``number``, ``square``, ``over``...) are
+    what `Explanation.lines` writes with; a writer of another markup starts from "text" and
+    replaces some (the lecture demo's HTML does)."""
     if kind == "latex":
         import sympy as sp
 
-        def number(x):
+        def number(x, exact=exact):
             if exact:
                 return sp.latex(x)
             mantissa, _, exponent = _decimal(x).partition("e")
             return mantissa + (rf" \cdot 10^{{{int(exponent)}}}" if exponent else "")
         return SimpleNamespace(
-            kind=kind, number=number, text=lambda s: rf"\text{{{s}}}", minus="-", dot=r" \cdot ",
+            kind=kind, number=number, decimal=lambda x: number(x, False),
+            text=lambda s: rf"\text{{{s}}}", minus="-", dot=r" \cdot ",
             name=lambda c: c, square=lambda c: f"4{c}^2", product=lambda a, b: f"4{a} {b}",
             m=lambda r, c: f"m_{{{r + 1}{c + 1}}}", sqrt=lambda s: rf"\sqrt{{{s}}}",
             over=lambda a, b: rf"\frac{{{a}}}{{{b}}}", implies=r" \;\Rightarrow\; ",
             le=r"\le", indent=r"\quad ", gap=r"\quad", approx=r" \approx ",
             matrix=lambda rows: r"\begin{bmatrix} " + r" \\ ".join(
                 " & ".join(number(x) for x in row) for row in rows) + r" \end{bmatrix}")
-    plain = _plain if exact else (lambda x: _decimal(x).replace("-", "−"))
+    if kind != "text":
+        raise ValueError(f'expected kind "text" or "latex"; got {kind!r}')
+    decimal = lambda x: _decimal(x).replace("-", "−")                   # noqa: E731
     text = SimpleNamespace(
-        kind=kind, number=plain, text=lambda s: s, minus="−", dot="·", name=lambda c: c,
-        square=lambda c: f"4{c}²", product=lambda a, b: f"4{a} {b}",
-        m=lambda r, c: f"m{r + 1}{c + 1}",
+        kind=kind, number=_plain if exact else decimal, decimal=decimal, text=lambda s: s,
+        minus="−", dot="·", name=lambda c: c, square=lambda c: f"4{c}²",
+        product=lambda a, b: f"4{a} {b}", m=lambda r, c: f"m{r + 1}{c + 1}",
         sqrt=lambda s: f"√{s}" if re.fullmatch(r"[\d.]+", s) else f"√({s})",
         over=lambda a, b: ((f"({a})" if _is_sum(a) else a)
                            + (f" / ({b})" if "·" in b else f" / {b}")),
         implies="  ⇒  ", le="≤", indent="  ", gap="   ", approx=" ≈ ",
         matrix=lambda rows: "[" + ", ".join(
             "[" + ", ".join(text.number(x) for x in row) + "]" for row in rows) + "]")
-    if kind == "html":                          # the text, with tags for sub- and superscripts
-        def name(c):
-            return f"q<sub>{c[2:]}</sub>"
-        text.number = lambda x: html.escape(plain(x))
-        text.text, text.name = html.escape, name
-        text.square = lambda c: f"4{name(c)}<sup>2</sup>"
-        text.product = lambda a, b: f"4{name(a)} {name(b)}"
-        text.m = lambda r, c: f"m<sub>{r + 1}{c + 1}</sub>"
-        text.implies, text.indent, text.gap = " ⇒ ", "&emsp;", "&emsp;"
     return text
+
 
 
 def formula(p, r, kind="latex"):
     """Entry ``K[p][r]`` of E-42 (``p == r``) or E-43 as written, with what it equals, e.g.
-    ``m_{32} - m_{23} = 4q_s q_i`` (``kind`` "latex", "text" or "html").
+    ``m_{32} - m_{23} = 4q_s q_i`` (``kind`` "latex" or "text").
 
     Examples
     --------
     >>> formula(0, 1, "text"), formula(1, 1)
     ('m32 − m23 = 4q_s q_i', '1 + m_{11} - m_{22} - m_{33} = 4q_i^2')
     """
-    s = _style(exact=True, kind=kind)
+    s = style(exact=True, kind=kind)
     a, b = COMPONENTS[min(p, r)], COMPONENTS[max(p, r)]
     return f"{_formula(FORMULAS[p][r], s)} = {s.square(a) if p == r else s.product(a, b)}"
 
@@ -326,6 +321,5 @@ def _lines(e, s):
                    f"{N[r]} = {s.over(value, divisor)} = {s.number(e.q[r])}")
     result = f"q = ({', '.join(N)}) = ({', '.join(s.number(x) for x in e.q)})"
     if e.exact and not all(x.is_Rational for x in e.q):          # irrational: show decimals too
-        decimal = _style(exact=False, kind=s.kind).number
-        result += f"{s.approx}({', '.join(decimal(x) for x in e.q)})"
+        result += f"{s.approx}({', '.join(s.decimal(x) for x in e.q)})"
     yield result
