@@ -21,10 +21,11 @@ Layout
 ------
 One concept per module, each standing on `quatlib.relations` (E-39, E-42, E-43, written
 once) and nothing importing upward. Every name in a module's ``__all__`` is also a name of
-the package (``quatlib.to_matrix`` is ``quatlib.quaternion.to_matrix``), imported when first
-used, so ``import quatlib`` is instant and loads numpy, sympy or matplotlib only where a
-function needs them. `quatlib.symbolic` (sympy) is used by its own name. A release of the
-course may hold only some of the modules: the package has the names of those it holds.
+the package (``quatlib.to_matrix`` is ``quatlib.quaternion.to_matrix``), by the table
+`NAMES`, and imported when first used (as scientific Python's SPEC 1 does), so ``import
+quatlib`` is instant and loads numpy, sympy or matplotlib only where a function needs them.
+`quatlib.symbolic` (sympy) is used by its own name. A release of the course may hold only
+some of the modules: the package has the names of those it holds.
 
 Examples
 --------
@@ -36,32 +37,46 @@ array([[0., 1., 0.],
 """
 
 import importlib
-import pkgutil
+import importlib.util
 
-NAMESPACES = ("symbolic",)
-"""Modules whose names stay in the module: ``quatlib.symbolic.rotation_matrix``."""
+MODULES = ("relations", "validation", "quaternion", "extraction", "inspection", "cube", "opk",
+           "explanation", "symbolic")
+"""quatlib's modules, from the ground up."""
+
+NAMES = {
+    "COMPONENTS": "relations", "FORMULAS": "relations",
+    "TOL": "validation", "SingularityError": "validation",
+    "to_matrix": "quaternion", "from_axis_angle": "quaternion", "to_axis_angle": "quaternion",
+    "relation_matrix": "extraction", "pivot_terms": "extraction", "choose_pivot": "extraction",
+    "from_matrix": "extraction",
+    "det_exact": "inspection", "from_axis_images": "inspection",
+    "KINDS": "cube", "signed_permutations": "cube", "cube_rotations": "cube",
+    "cube_names": "cube", "cube_kinds": "cube",
+    "from_opk": "opk", "to_opk": "opk", "cos_phi": "opk", "opk_symbols": "opk",
+    "opk_matrix": "opk", "elementary_rotations": "opk",
+    "DIGITS": "explanation", "Explanation": "explanation", "explain": "explanation",
+    "formula": "explanation",
+}
+"""Every name of the package and the module it comes from: each module's ``__all__`` (a test
+checks). `quatlib.symbolic` keeps its names: ``quatlib.symbolic.rotation_matrix``."""
 
 
-def _modules():
-    return [m.name for m in pkgutil.iter_modules(__path__)]
+def _present(module):
+    return importlib.util.find_spec(f"{__name__}.{module}") is not None
 
 
 def __getattr__(name):
-    """A module of quatlib, or a name from a module's ``__all__``, imported on first use."""
-    if name in _modules():
+    """A module of quatlib, or a name of `NAMES`, imported on first use."""
+    if name in MODULES:
         return importlib.import_module(f"{__name__}.{name}")
-    for module in _modules():
-        if module not in NAMESPACES:
-            found = importlib.import_module(f"{__name__}.{module}")
-            if name in getattr(found, "__all__", ()):
-                globals()[name] = value = getattr(found, name)
-                return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module = NAMES.get(name)
+    if module is None or not _present(module):
+        held = "" if module is None else f" (it is quatlib.{module}'s, which this copy lacks)"
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}{held}")
+    globals()[name] = value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    return value
 
 
 def __dir__():
-    names = set(globals()) | set(_modules())
-    for module in _modules():
-        if module not in NAMESPACES:
-            names |= set(getattr(importlib.import_module(f"{__name__}.{module}"), "__all__", ()))
-    return sorted(names)
+    present = [m for m in MODULES if _present(m)]
+    return sorted(set(globals()) | set(present) | {n for n, m in NAMES.items() if m in present})

@@ -18,7 +18,7 @@ import numpy as np
 from .relations import COMPONENTS, FORMULAS, relation_entries
 from .validation import TOL, as_rotation, check_pivot
 
-__all__ = ["DIGITS", "Explanation", "explain", "formula", "style"]
+__all__ = ["DIGITS", "Explanation", "explain", "formula"]
 
 DIGITS = 8
 """Significant digits of the decimals shown for a float matrix."""

@@ -417,3 +417,26 @@ def test_import_quatlib_is_instant_and_loads_sympy_only_where_used():
     assert loaded == "[]" and float(seconds) < 0.15
     assert after_numeric == "['numpy']"
     assert after_symbolic == "['numpy', 'sympy']"
+
+
+def test_the_packages_names_are_its_modules_all():
+    """quatlib's table of names (SPEC 1's lazy loading) is exactly its modules' ``__all__``."""
+    import importlib
+
+    import quatlib
+
+    table = {}
+    for module in quatlib.MODULES:
+        for name in getattr(importlib.import_module(f"quatlib.{module}"), "__all__", ()):
+            table[name] = module
+    assert quatlib.NAMES == {n: m for n, m in table.items() if m != "symbolic"}
+    assert set(dir(quatlib)) >= set(quatlib.NAMES) | set(quatlib.MODULES)
+
+
+def test_a_first_name_imports_its_own_module_only():
+    code = ("import sys; import quatlib as ql; ql.to_matrix([1, 0, 0, 0]); "
+            "print(sorted(m for m in sys.modules if m.startswith('quatlib.')))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True, cwd=ROOT)
+    assert result.stdout.split() == ["['quatlib.quaternion',", "'quatlib.relations',",
+                                     "'quatlib.validation']"]
