@@ -25,19 +25,9 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path[:0] = [str(HERE), str(ROOT)]  # tests/conftest.py, not the root one
 
-from conftest import honest_sources, submission  # noqa: E402
+from conftest import WRAPPER, honest_sources, submission  # noqa: E402
 from course.exercises import EXERCISES  # noqa: E402
 
-WRAPPER = """\
-import resource, runpy, sys
-sys.argv = ["course.grade", *sys.argv[2:]]
-try:
-    runpy.run_module("course.grade", run_name="__main__", alter_sys=True)
-finally:
-    with open({rss!r}, "w") as f:
-        f.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024))
-"""
-"""``python -m course.grade`` with its arguments, which then writes its peak RSS to a file."""
 
 KINDS = ("blank", "honest", "wrong")
 

@@ -67,6 +67,19 @@ def raises(*parts, error=ValueError):
 
 # --- the releases and grading, built once for the whole run --------------------------
 
+WRAPPER = """\
+import resource, runpy, sys
+sys.argv = ["course.grade", *sys.argv[2:]]
+try:
+    runpy.run_module("course.grade", run_name="__main__", alter_sys=True)
+finally:
+    with open({rss!r}, "w") as f:
+        f.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024))
+"""
+"""``python -c WRAPPER.format(rss=FILE) course.grade ARGS``: ``python -m course.grade ARGS``,
+which then writes its peak memory (RSS, bytes) to FILE."""
+
+
 ROOT = Path(__file__).resolve().parent.parent
 
 GRADED_WRONG = ("01_relations.ipynb", "02_the_24_matrices.ipynb", "03_extracting_quaternions.ipynb")

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, honest_sources, submission
+from conftest import ROOT, WRAPPER, honest_sources, submission
 
 sys.modules.setdefault("rfc3987_syntax", None)  # see test_sandbox.py
 import nbformat  # noqa: E402
@@ -448,15 +448,6 @@ def marked(marker):
     return alive
 
 
-WRAPPER = """\
-import resource, runpy, sys
-sys.argv = ["course.grade", *sys.argv[2:]]
-try:
-    runpy.run_module("course.grade", run_name="__main__", alter_sys=True)
-finally:
-    with open({rss!r}, "w") as f:
-        f.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024))
-"""
 
 
 @pytest.fixture(scope="module")

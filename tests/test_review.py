@@ -7,6 +7,7 @@ import csv
 import html.parser
 import io
 import os
+import re
 import subprocess
 import sys
 import time
@@ -115,51 +116,21 @@ def e23(M):
 q24 = np.array([e23(M) for M in cube])
 '''
 
-SHARED_E23_RENAMED = '''\
-def e23(R):
-    # E.2.3 as in the homework
+RENAMES = {"M": "R", "out": "res", "single": "one", "t": "terms4", "best": "p", "i": "n",
+           "root": "r", "qs": "w", "qi": "x", "qj": "y", "qk": "z",
+           **{f"m{r}{c}": f"a{r}{c}" for r in (1, 2, 3) for c in (1, 2, 3)}}
 
 
-    R = np.asarray(R, dtype=float)
-    if R.ndim == 3:
-        res = []
-        for r in R:
-            res.append(e23(r))
-        return np.array(res)
-    a11, a12, a13 = R[0]
-    a21, a22, a23 = R[1]
+def renamed(source):
+    """``source`` as a copier hides it: every name of `RENAMES` renamed, its comments changed,
+    blank lines put in."""
+    source = re.sub(r"\b\w+\b", lambda m: RENAMES.get(m.group(0), m.group(0)), source)
+    source = re.sub(r"#.*", "# E.2.3 as in the homework", source)
+    return source.replace("    return np.array(res)\n", "    return np.array(res)\n\n\n")
 
-    a31, a32, a33 = R[2]
-    terms4 = [1 + a11 + a22 + a33, 1 + a11 - a22 - a33, 1 - a11 + a22 - a33, 1 - a11 - a22 + a33]
-    p = 0
-    for n in range(1, 4):
-        if terms4[n] > terms4[p]:
-            p = n
-    r = np.sqrt(terms4[p]) / 2
-    if p == 0:            # q_s is the pivot
-        w = r
-        x = (a32 - a23) / (4 * w)
-        y = (a13 - a31) / (4 * w)
-        z = (a21 - a12) / (4 * w)
-    elif p == 1:          # q_i
-        x = r
-        w = (a32 - a23) / (4 * x)
-        y = (a21 + a12) / (4 * x)
-        z = (a13 + a31) / (4 * x)
 
-    elif p == 2:
-        y = r
-        w = (a13 - a31) / (4 * y)
-        x = (a21 + a12) / (4 * y)
-        z = (a32 + a23) / (4 * y)
-    else:
-        z = r
-        w = (a21 - a12) / (4 * z)
-        x = (a13 + a31) / (4 * z)
-        y = (a32 + a23) / (4 * z)
-    return np.array([w, x, y, z])
-q24 = np.array([e23(M) for M in cube])
-'''
+SHARED_E23_RENAMED = renamed(SHARED_E23)
+"""The same e23, copied under other names (the review must find the pair)."""
 
 SHARED_PIVOTS = '''\
 pivots = []
@@ -619,7 +590,7 @@ def test_usage_errors_are_one_line_and_exit_2(tmp_path):
 
 
 @pytest.mark.parametrize("out, message", [
-    ("notebooks/review", "lies inside notebooks"),
+    ("notebooks/review", f"lies inside {ROOT / 'notebooks'}"),
     ("course", "is, contains or lies inside"),
     ("SUBS/review", "where it would be read as a student's folder"),
     (None, "the following arguments are required: --out"),

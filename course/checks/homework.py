@@ -137,17 +137,26 @@ def check_sum_of_terms(terms, total):
                 sp.expand(expanded - K[p, p]) != 0:
             return wrong(f"terms[{p}] is not 4{COMPONENTS[p]}² = {E42[p]}: take the four "
                          "diagonal entries of K, in order")
-    verdict = not_attempted(total, "their sum, simplified by sympy")
+    expanded, verdict = _read(total, "their sum, simplified by sympy", _expression,
+                              "total, a sympy expression")
     if verdict:
         return verdict
-    expanded = _expression(total)
-    if expanded is None:
-        return wrong(f"expected total, a sympy expression; got {got(total)}")
     if sp.expand(expanded - sum(K[p, p] for p in range(4))) != 0:
         return wrong(f"total expands to {sp.sstr(expanded)[:60]}, which is not the sum of your "
                      "four terms: add them, each once")
     return correct("your four terms are the E-42 terms, for every matrix, and total is their "
                    "sum as sympy simplifies it")
+
+
+def _read(answer, what, read, expected):
+    """``(answer as read by read, None)``, or ``(None, the verdict)`` while ``answer`` is
+    still None (``what`` goes there), or when ``read`` cannot read it (it gives None)."""
+    verdict = not_attempted(answer, what)
+    if verdict:
+        return None, verdict
+    value = read(answer)
+    return (value, None) if value is not None else (
+        None, wrong(f"expected {expected}; got {got(answer)}"))
 
 
 def _number(x):
@@ -171,12 +180,10 @@ def check_least_pivot_term(least):
     >>> check_least_pivot_term(0.5)
     if the largest term were 0.5, all four would be 0.5 or less (none is negative: each is 4 q_p², a square); but your sum of exercise 1.1 says what they add up to
     """
-    verdict = not_attempted(least, "a number: the least the largest term can be")
+    x, verdict = _read(least, "a number: the least the largest term can be", _number,
+                       "one number")
     if verdict:
         return verdict
-    x = _number(least)
-    if x is None:
-        return wrong(f"expected one number; got {got(least)}")
     hint = "four terms that are all equal: how large is each?"
     if x < 0:
         return wrong("each term is 4 q_p², a square times 4: none is negative, and so neither "
@@ -279,6 +286,13 @@ def _given(cube, where="exercise 2.1 (my_24, notebook 02)", rotations=True):
     return M, None
 
 
+def _attempted(answer, given, rotations=True):
+    """``(the student's matrices, None)``, or ``(None, the verdict)`` while ``answer`` is
+    ``(value, what it should be)`` still None, or the matrices ``given`` cannot be judged on."""
+    verdict = not_attempted(*answer)
+    return (None, verdict) if verdict else _given(given, rotations=rotations)
+
+
 def _rotations(M):
     """Which of the matrices M (n, 3, 3) are rotations that send the axes onto ± axes: entries
     0 or ±1 (within `ROUNDING`), orthogonal, det +1."""
@@ -310,10 +324,8 @@ def check_orthogonal(products, my_24):
     >>> check_orthogonal(M @ M, M)
     these are M M, not M Mᵀ: transpose the second factor
     """
-    verdict = not_attempted(products, "the products M Mᵀ of your matrices")
-    if verdict:
-        return verdict
-    M, verdict = _given(my_24, rotations=False)
+    M, verdict = _attempted((products, "the products M Mᵀ of your matrices"), my_24,
+                            rotations=False)
     if verdict:
         return verdict
     P = floats(products)
@@ -351,10 +363,7 @@ def check_determinants(dets, my_24):
     >>> check_determinants([1] * 23 + [-1], np.array([EXAMPLE_1] * 24))
     det 23 is not det M of your matrix 23: det M = (X' × Y') · Z', the images' triple product
     """
-    verdict = not_attempted(dets, "det M of each of your matrices")
-    if verdict:
-        return verdict
-    M, verdict = _given(my_24, rotations=False)
+    M, verdict = _attempted((dets, "det M of each of your matrices"), my_24, rotations=False)
     if verdict:
         return verdict
     d = floats(dets)
@@ -612,10 +621,7 @@ def check_pivots(terms, pivots, cube):
     >>> check_pivots(None, None, None)
     not attempted yet: replace the None with the four E-42 terms of each of your matrices
     """
-    verdict = not_attempted(terms, "the four E-42 terms of each of your matrices")
-    if verdict:
-        return verdict
-    M, verdict = _given(cube)
+    M, verdict = _attempted((terms, "the four E-42 terms of each of your matrices"), cube)
     if verdict:
         return verdict
     problem = _terms_problem(terms, M)
@@ -793,10 +799,7 @@ def check_all_quaternions(e23, q24, cube):
     problem = _e23_problem(e23)
     if problem:
         return wrong(problem, "work that matrix by hand, as Example ① does, and compare")
-    verdict = not_attempted(q24, "your quaternions, e23(cube)")
-    if verdict:
-        return verdict
-    M, verdict = _given(cube)
+    M, verdict = _attempted((q24, "your quaternions, e23(cube)"), cube)
     if verdict:
         return verdict
     Q = _quaternions(q24, (len(M), 4))
@@ -832,10 +835,7 @@ def check_failing(fails, cube):
     >>> check_failing([0], np.array([np.eye(3)] * 24))
     your matrices from exercise 2.1 (my_24, notebook 02) are 24, 1 of them different rotations of the cube: this exercise is judged on your 24, so fix that exercise first
     """
-    verdict = not_attempted(fails, "the list of matrix numbers n that fail")
-    if verdict:
-        return verdict
-    M, verdict = _given(cube)
+    M, verdict = _attempted((fails, "the list of matrix numbers n that fail"), cube)
     if verdict:
         return verdict
     judged = np.flatnonzero(_rotations(M))
@@ -858,11 +858,8 @@ def check_pivot_failing(pivot_fails, cube):
     >>> check_pivot_failing(None, None)
     not attempted yet: replace the None with the list of matrix numbers n that fail (an empty list if there are none)
     """
-    verdict = not_attempted(pivot_fails, "the list of matrix numbers n that fail (an empty "
-                                         "list if there are none)")
-    if verdict:
-        return verdict
-    M, verdict = _given(cube)
+    M, verdict = _attempted((pivot_fails, "the list of matrix numbers n that fail (an empty list "
+                                          "if there are none)"), cube)
     if verdict:
         return verdict
     largest = {int(n): _terms(M[n]).max() for n in np.flatnonzero(_rotations(M))}
