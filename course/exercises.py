@@ -28,14 +28,16 @@ from .checks import after_due, homework
 class Exercise:
     """One exercise.
 
-    ``answers`` are the notebook's variables that hold the answer; ``given`` the names of what
-    the check also takes, each the answer of an earlier exercise (``("cube", "2.1")``: notebook
-    03's ``cube`` is the student's 2.1), so that grading carries errors forward. The check is
-    called ``check(*answers, *given)``. ``key()`` is the answer (one value per answer variable)
-    on the 24 in quatlib's order, ``show(*answers)`` the HTML the answer key prints for it (None:
-    the matrix numbers with their names); ``hidden``, if any, tests a function the student
-    wrote on cases they never saw (`course.hidden.Hidden`). ``giveaways`` are what would tell a
-    student the answer before they solve it (its result, or the fact that gives it at once):
+    ``answers`` are the notebook's variables that hold the answer; ``given`` the variables of
+    the same notebook that the check also takes, each the answer of an earlier exercise
+    (``("cube", "2.1")``: notebook 03's ``cube`` is the student's 2.1, as notebook 02 saved it),
+    so that grading carries errors forward, and judges what the notebook's own self-check
+    judged. The check is called ``check(*answers, *given)``. ``key()`` is the answer (one
+    value per answer variable) on the 24 in quatlib's order, ``show(*answers)`` the HTML the
+    answer key prints for it (None: the matrix numbers with their names); ``hidden``, if any,
+    tests a function the student wrote on cases they never saw (`course.hidden.Hidden`).
+    ``giveaways`` are what would tell a student the answer before they solve it (its result,
+    or the fact that gives it at once):
     regular expressions, matched case-insensitively, that the tests look for in everything a
     release holds and find in the instructor's notebooks. ``right`` and ``wrong`` hold
     ``(source of the answer cell, start of the check's message)`` pairs: forms of a right
@@ -122,17 +124,20 @@ EXERCISES = (
              right=(("products = [np.array(M) @ np.array(M).T for M in my_24]",
                      "correct: M Mᵀ = I for all 24, exactly"),
                     ("products = np.einsum('nij,nkj->nik', np.array(my_24, dtype=float), "
-                     "np.array(my_24, dtype=float))", "correct: M Mᵀ = I for all 24, to rounding")),
+                     "np.array(my_24, dtype=float))",
+                     "correct: M Mᵀ = I for all 24, to rounding")),
              giveaways=(r"M Mᵀ = I for all 24", r"every (one|M) (is )?orthogonal",
                         r"all 24 are orthogonal"),
-             wrong=(("products = np.array(my_24) @ np.array(my_24)", "these are M M, not M Mᵀ"),)),
+             wrong=(("products = np.array(my_24) @ np.array(my_24)",
+                     "these are M M, not M Mᵀ"),)),
     Exercise("2.3", NB02, ("dets",), homework.check_determinants, keys.key_determinants,
              keys.show_determinants, given=MY_24,
-             right=(("dets = ql.det_exact(np.array(my_24))", "correct: det M of each of your 24, "
-                                                              "exactly"),
-                    ("dets = [round(np.linalg.det(M)) for M in my_24]", "correct: det M of each"),
+             right=(("dets = ql.det_exact(np.array(my_24))",
+                     "correct: det M = +1 for each of your 24, exactly"),
+                    ("dets = [round(np.linalg.det(M)) for M in my_24]",
+                     "correct: det M = +1 for each"),
                     ("dets = np.linalg.det(np.array(my_24, dtype=float))",
-                     "correct: det M of each of your 24, to rounding")),
+                     "correct: det M = +1 for each of your 24, to rounding")),
              giveaways=(r"\[1( 1){23}\]", r"det M = \+1 for (all|each of the) 24"),
              wrong=(("dets = [1] * 23 + [-1]", "det 23 is not det M of your matrix 23"),)),
     Exercise("2.4", NB02, ("kinds",), homework.check_kinds, keys.key_kinds, keys.show_kinds,

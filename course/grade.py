@@ -44,9 +44,9 @@ def grade_student(student, release, library, limits, use_sandbox, packages=None)
     exports, calls = {n: [] for n in names}, {}
     for e in mine:
         if e.notebook in names:
-            exports[e.notebook] += e.answers
+            exports[e.notebook] += [*e.answers, *(name for name, _ in e.given)]
             if e.hidden is not None:
-                exports[e.notebook] += e.hidden.variables
+                exports[e.notebook] += [v for v in e.hidden.variables if v not in exports[e.notebook]]
                 calls.setdefault(e.notebook, []).append((e.hidden.function, e.hidden.inputs()))
     results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
                                     library, limits, sandbox=use_sandbox,

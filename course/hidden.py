@@ -4,6 +4,7 @@ exercise's public check (:class:`Replay`). The cases themselves are the exercise
 (`course.keys`); this module is only how they travel and come back.
 """
 
+import builtins
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -74,8 +75,25 @@ class Replay:
             if given is not None and _same(given, M):
                 if "value" in outcome:
                     return outcome["value"]
-                raise RuntimeError(outcome.get("raised", "did not finish in time"))
-        raise RuntimeError("this input was not among those run in the sandbox")
+                raise _raised(outcome)
+        raise LookupError("this input was not run when the notebook was graded")
+
+
+def _raised(outcome):
+    """The exception an outcome reports, as the student's code raised it where it can be made
+    again (a built-in exception of that name, with its message), else a RuntimeError of its
+    words; a call that did not finish is a TimeoutError."""
+    if "raised" not in outcome:
+        return TimeoutError("it did not finish in time")
+    text = outcome["raised"]
+    name, _, message = text.partition(": ")
+    kind = getattr(builtins, name, None)
+    if isinstance(kind, type) and issubclass(kind, Exception):
+        try:
+            return kind(message)
+        except Exception:                                # one that wants other arguments
+            pass
+    return RuntimeError(text)
 
 
 def _same(a, b):

@@ -158,12 +158,12 @@ class _Encoder:
             return {"int": _int_payload(obj)}
         if cls is float:
             return {"float": _float_payload(obj)}
+        if isinstance(obj, str):                         # numpy's str_ too
+            self.count(len(obj) // 100)
+            return str.__str__(obj)
         np = self.np
         if np is not None and isinstance(obj, np.generic):
             return self.np_scalar(np, obj)
-        if isinstance(obj, str):
-            self.count(len(obj) // 100)
-            return str.__str__(obj)
         if isinstance(obj, bool):  # a bool subclass cannot exist; kept for clarity
             return bool(obj)
         if isinstance(obj, int):
@@ -176,6 +176,11 @@ class _Encoder:
         if isinstance(obj, range):
             return {"range": [_int_payload(obj.start), _int_payload(obj.stop),
                               _int_payload(obj.step)]}
+        if _type_name(obj) == "fractions.Fraction":      # as the sympy Rational it equals
+            return {"sympy": {"Rational": [_int_payload(int(obj.numerator)),
+                                           _int_payload(int(obj.denominator))]}}
+        if _type_name(obj) == "decimal.Decimal":
+            return {"float": _float_payload(float(obj))}
         if depth >= self.max_depth:
             return {"unsupported": f"{_type_name(obj)} (nested deeper than {self.max_depth})"}
         if id(obj) in self.path:
@@ -183,6 +188,8 @@ class _Encoder:
         if np is not None and isinstance(obj, np.ndarray):
             return self.inside(obj, self.ndarray, np, obj, depth)
         sp = self.sp
+        if sp is not None and isinstance(obj, sp.NDimArray):  # a sympy Array: its nested list
+            return self.inside(obj, lambda o: self.value(o.tolist(), depth + 1), obj)
         if sp is not None and isinstance(obj, sp.Basic) or _is_sympy_matrix(sp, obj):
             return self.inside(obj, self.sympy_top, sp, obj, depth)
         for kind, tag in ((list, "list"), (tuple, "tuple"), (set, "set"),
@@ -208,11 +215,18 @@ class _Encoder:
 
     def np_scalar(self, np, obj):
         dtype = obj.dtype.name
+        if dtype not in NUMERIC_DTYPES and obj.dtype.kind in "fc":   # longdouble: as a float
+            return self.value(complex(obj) if obj.dtype.kind == "c" else float(obj), 0)
         if dtype not in NUMERIC_DTYPES:
             return {"unsupported": f"numpy.{dtype}"}
         return {"npscalar": {"dtype": dtype, "value": _element(obj.dtype.kind, obj.item())}}
 
     def ndarray(self, np, arr, depth):
+        arr = np.asarray(arr)                            # np.matrix: its plain array
+        if arr.dtype.kind in "US":                       # strings: an array of str objects
+            arr = arr.astype(object)
+        if arr.dtype.kind in "fc" and arr.dtype.name not in NUMERIC_DTYPES:
+            arr = arr.astype(complex if arr.dtype.kind == "c" else float)
         dtype = arr.dtype
         shape = [int(n) for n in arr.shape]
         self.count(arr.size)
@@ -325,9 +339,9 @@ def _is_sympy_matrix(sp, obj):
 
 
 def _is_routine(obj):
-    import types
-    return isinstance(obj, (types.FunctionType, types.BuiltinFunctionType, types.MethodType,
-                            types.BuiltinMethodType, types.MethodWrapperType))
+    """A function, a method, or anything else a student can call (``functools.partial``,
+    ``np.vectorize``, an object with ``__call__``), but a class."""
+    return callable(obj) and not isinstance(obj, type)
 
 
 def _type_name(obj):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import nbformat
 
 from . import values
-from .exercises import STATUSES, exercise, judge, of_release
+from .exercises import STATUSES, judge, of_release
 from .hidden import Replay
 
 MESSAGE = 600
@@ -88,6 +88,20 @@ class Handed:
     def _where(self, index):
         cell = self.cells[index] if index < len(self.cells) else None
         return f"the cell `{cell.first}` under “{cell.heading}”" if cell else f"cell {index}"
+
+    def unrun(self, e):
+        """Why exercise ``e``'s cells did not run, if the notebook's time ran out before one of
+        them (its section, or a cell that assigns one of its answers); None if they all ran."""
+        start = self.result.unrun_from
+        if start is None:
+            return None
+        for index in range(start, len(self.cells)):
+            cell = self.cells[index]
+            if cell is not None and (cell.section == e.id or set(e.answers) & cell.assigns):
+                where = self._where(start - 1) if start > 0 else "the start"
+                return (f"{self._where(index)} did not run: the notebook's time ran out "
+                        f"before it, in {where}")
+        return None
 
     def raised(self, e=None, assigning=None):
         """``(where, error)`` of the first cell that raised among exercise ``e``'s own cells
@@ -170,19 +184,18 @@ def verdict(e, student, handed):
     own = notebook.raised(e)
     if own:
         return "error", f"{own[0]} raised {own[1]}"
-    bad = [a for a in e.answers if a in notebook.unreadable]
+    unrun = notebook.unrun(e)
+    if unrun:
+        return "error", unrun
+    needed = [*e.answers, *(name for name, _ in e.given)]   # all of this notebook's
+    bad = [a for a in needed if a in notebook.unreadable]
     if bad:
         return "error", f"{bad[0]} could not be read: {notebook.unreadable[bad[0]]}"
-    absent = [a for a in e.answers if a not in notebook.values]
+    absent = [a for a in needed if a not in notebook.values]
     if absent:
         return _undefined(absent[0], notebook)
-    given = []
-    for _, source in e.given:
-        earlier, name = handed.get(exercise(source).notebook), exercise(source).answers[0]
-        if earlier is not None and name not in earlier.values and earlier.raised(assigning=name):
-            return _undefined(name, earlier)
-        given.append(earlier.values.get(name) if earlier else None)
-    return judge(e, [notebook.values[a] for a in e.answers], given, notebook.outcomes.get(e.id))
+    return judge(e, [notebook.values[a] for a in e.answers],
+                 [notebook.values[name] for name, _ in e.given], notebook.outcomes.get(e.id))
 
 
 def _undefined(name, notebook):

@@ -215,7 +215,7 @@ CASES = {
     "least: NaN": (check_least, [np.nan], "wrong", "expected one number"),
     # notebook 02: det M and the kinds
     "dets: exact": (check_dets, [ql.det_exact(CUBE)], "correct",
-                    "correct: det M of each of your 24, exactly (integer arithmetic)"),
+                    "correct: det M = +1 for each of your 24, exactly (integer arithmetic)"),
     "dets: floats": (check_dets, [np.linalg.det(CUBE)], "correct", "to rounding"),
     "dets: a list": (check_dets, [[1] * 24], "correct", "exactly"),
     "dets: one wrong": (check_dets, [[1] * 23 + [-1]], "wrong",

@@ -131,7 +131,8 @@ def test_a_notebook_that_hangs_raises_or_is_corrupt_is_an_error_and_grading_goes
     for student in ("loop", "corrupt"):
         assert row(graded, student)["1.1"] == "error"
         assert row(graded, student)["2.1"] == "missing"
-    assert "did not finish within 3 s" in feedback(graded, "loop")
+    assert ("did not run: the notebook's time ran out before it, in the cell `while True:`"
+            in feedback(graded, "loop"))
     assert graded["endless"].returncode == 0
     # a cell that raises outside every exercise costs none, and the feedback says where it was
     assert row(graded, "raises")["1.1"] == "correct"
@@ -192,9 +193,15 @@ def test_the_replay_gives_what_the_students_function_gave():
     inputs = hidden.inputs()
     outcomes = [{"value": np.full(np.shape(x)[:-2] + (4,), 0.5)} for x in inputs]
     outcomes[0] = {"raised": "TypeError: nope"}
+    outcomes[2] = {"raised": "LinAlgError: singular matrix"}
+    outcomes[3] = {"timeout": True}
     replay = Replay("e23", inputs, outcomes)
     assert (replay(inputs[1]) == 0.5).all()
-    with pytest.raises(RuntimeError, match="TypeError: nope"):
+    with pytest.raises(TypeError, match="^nope$"):          # as the student's code raised it
         replay(inputs[0])
-    with pytest.raises(RuntimeError, match="not among those run"):
+    with pytest.raises(RuntimeError, match="^LinAlgError: singular matrix$"):
+        replay(inputs[2])
+    with pytest.raises(TimeoutError, match="did not finish in time"):
+        replay(inputs[3])
+    with pytest.raises(LookupError, match="not run when the notebook was graded"):
         replay(np.eye(3) * 2)

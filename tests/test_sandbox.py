@@ -92,10 +92,12 @@ def normal(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def slow(tmp_path_factory):
-    """A run with a 3 s timeout: an endless loop, and a function that hangs on one input."""
+    """A run with a 3 s timeout: an endless loop, a kernel that stops itself, and a function
+    that hangs on one input."""
     library = make_library(tmp_path_factory.mktemp("library"))
     notebooks = [
-        ("c.ipynb", notebook("t = 1", "while True:\n    pass")),
+        ("c.ipynb", notebook("t = 1", "while True:\n    pass", "u = 2")),
+        ("e.ipynb", notebook("import os, signal", "os.kill(os.getpid(), signal.SIGSTOP)")),
         ("d.ipynb", notebook(
             "import numpy as np",
             """
@@ -110,7 +112,8 @@ def slow(tmp_path_factory):
     ]
     calls = {"d.ipynb": [("h", [np.eye(3), np.ones(3), np.full((6, 7), 1.0),
                                 np.zeros((2, 2))])]}
-    return run_notebooks(notebooks, {"c.ipynb": ["t"]}, calls, library, Limits(timeout=3))
+    return run_notebooks(notebooks, {"c.ipynb": ["t", "u"], "e.ipynb": ["os"]}, calls,
+                         library, Limits(timeout=3))
 
 
 def test_values_come_out_and_decode(normal):
@@ -140,10 +143,20 @@ def test_a_missing_variable_and_a_raising_cell(normal):
     assert "nothing_here" not in b.values  # not defined: not exported
 
 
-def test_an_endless_loop_stops_at_the_timeout(slow):
+def test_an_endless_loop_is_interrupted_at_the_timeout(slow):
+    """The cell running when the notebook's time is up is interrupted, the cells after it do
+    not run, and what the cells before it computed is still exported."""
     c = slow["c.ipynb"]
-    assert not c.ran and c.why == "the notebook did not finish within 3 s"
-    assert c.values == {}
+    assert c.ran and c.why is None
+    assert c.errors == ((2, "TimeoutError: the notebook's 3 s ran out in this cell"),)
+    assert c.unrun_from == 3
+    assert decode(c.values["t"]) == 1 and "u" not in c.values
+
+
+def test_a_kernel_that_cannot_be_interrupted_stops_the_notebook(slow):
+    e = slow["e.ipynb"]
+    assert not e.ran and e.why == "the notebook did not finish within 3 s"
+    assert e.values == {}
 
 
 def test_function_calls_return_raise_and_time_out(normal, slow):

@@ -92,7 +92,8 @@ def test_functions_and_unsupported_values():
                                           "answer")
     assert round_trip(len) == Function("len")
     assert round_trip(object()) == Unsupported("object")
-    assert round_trip(np.array(["a"])) == Unsupported("numpy.ndarray of dtype <U1")
+    assert round_trip(np.vectorize(answer)) == Function("answer")  # anything one can call
+    assert round_trip(np.int64) == Unsupported("type")            # but a class
     exp = Unsupported("sympy.functions.elementary.exponential.exp")
     assert round_trip(sp.exp(x)) == exp
     assert round_trip([1, sp.exp(x) + 1]) == [1, exp]
@@ -232,3 +233,21 @@ def test_the_decoder_allows_exactly_sympys_assumptions_of_a_symbol():
     from course.values import ASSUMPTIONS
 
     assert set(ASSUMPTIONS) == set(_assume_defined)
+
+
+def test_the_forms_students_write_come_through():
+    """np.matrix, strings in numpy, numpy's str_, longdouble, Fraction, Decimal and sympy
+    Arrays are read as the plain values they stand for."""
+    from decimal import Decimal
+    from fractions import Fraction
+
+    with pytest.warns(PendingDeprecationWarning):    # numpy's, of np.matrix itself
+        matrix = np.matrix(np.eye(3))
+    m = round_trip(matrix)
+    assert type(m) is np.ndarray and (m == np.eye(3)).all()
+    assert round_trip(np.array(["q_s", "q_i"])).tolist() == ["q_s", "q_i"]
+    assert round_trip(np.str_("third-turn")) == "third-turn"
+    assert round_trip(np.longdouble(0.5)) == 0.5
+    assert round_trip(Fraction(1, 2)) == sp.Rational(1, 2)
+    assert round_trip(Decimal("1.5")) == 1.5
+    assert round_trip(sp.Array([[1, x]])) == [[1, x]]

@@ -95,7 +95,11 @@ def check(id, *answers, hint=False):
     if len(answers) != len(names):
         raise ValueError(f"exercise {id} takes {len(names)} answer(s), {', '.join(names)}; "
                          f"got {len(answers)}")
-    verdict = CHECKS[id](*answers)
+    try:
+        verdict = CHECKS[id](*answers)
+    except (RecursionError, MemoryError, OverflowError) as error:   # a value too deep or big
+        verdict = wrong(f"your answer is too deeply nested or too large to judge "
+                        f"({type(error).__name__}): give it as the exercise asks")
     if verdict.status != "wrong":
         _last_wrong.pop(id, None)
         return verdict

@@ -132,6 +132,9 @@ def check_sum_of_terms(terms, total):
                      f"{got(terms)}")
     K = relation_matrix()
     for p, term in enumerate(four):
+        if isinstance(term, str):
+            return wrong(f"terms[{p}] is text, {got(term)}: write it with sympy, from the "
+                         "symbols m11 ... m33 (the diagonal entries of K are)")
         expanded = _expression(term)
         if expanded is None or expanded.free_symbols - set(M) or \
                 sp.expand(expanded - K[p, p]) != 0:
@@ -320,12 +323,10 @@ def check_orthogonal(products, my_24):
 
     Examples
     --------
-    >>> M = np.array([EXAMPLE_1] * 24)
-    >>> check_orthogonal(M @ M, M)
-    these are M M, not M Mᵀ: transpose the second factor
+    >>> check_orthogonal(None, None)
+    not attempted yet: replace the None with the products M Mᵀ of your matrices
     """
-    M, verdict = _attempted((products, "the products M Mᵀ of your matrices"), my_24,
-                            rotations=False)
+    M, verdict = _attempted((products, "the products M Mᵀ of your matrices"), my_24)
     if verdict:
         return verdict
     P = floats(products)
@@ -360,10 +361,12 @@ def check_determinants(dets, my_24):
 
     Examples
     --------
-    >>> check_determinants([1] * 23 + [-1], np.array([EXAMPLE_1] * 24))
-    det 23 is not det M of your matrix 23: det M = (X' × Y') · Z', the images' triple product
+    The check judges your own 24 from exercise 2.1; 24 zero matrices judge nothing:
+
+    >>> check_determinants([0] * 24, np.zeros((24, 3, 3)))
+    your matrices from exercise 2.1 (my_24, notebook 02) are 24, 0 of them different rotations of the cube: this exercise is judged on your 24, so fix that exercise first
     """
-    M, verdict = _attempted((dets, "det M of each of your matrices"), my_24, rotations=False)
+    M, verdict = _attempted((dets, "det M of each of your matrices"), my_24)
     if verdict:
         return verdict
     d = floats(dets)
@@ -377,13 +380,14 @@ def check_determinants(dets, my_24):
     if bad.size:
         return wrong(f"det {bad[0]} is not det M of your matrix {bad[0]}: det M = (X' × Y') · "
                      "Z', the images' triple product", "ql.det_exact(M) computes it exactly")
-    negative = np.flatnonzero(d < 0)
-    if negative.size:
-        return correct(f"these are det M of your matrices; matrix {negative[0]} has det −1, a "
-                       "reflection (see exercise 2.1)")
+    other = np.flatnonzero(~(np.abs(d - 1) <= 1e-9))
+    if other.size:
+        return correct(f"these are det M of your matrices; matrix {other[0]} has det "
+                       f"{d[other[0]]:g}, not +1, so it is no rotation (see exercise 2.1)")
     how = "exactly (integer arithmetic)" if np.asarray(dets).dtype.kind in "iu" else \
         "to rounding (integer matrices make it exact)"
-    return correct(f"det M of each of your {len(M)}, {how}: with M Mᵀ = I, each is a rotation")
+    return correct(f"det M = +1 for each of your {len(M)}, {how}: with M Mᵀ = I, each is a "
+                   "rotation")
 
 
 KINDS = ("identity", "quarter-turn", "face half-turn", "third-turn", "edge half-turn")
@@ -541,7 +545,8 @@ def _what_is_off(q, unit, M, close):
         c = COMPONENTS[wrong_size[0]]
         return (f"|{c}| does not fit this M: |{c}| = √(4{c}²) / 2, with the E-42 term "
                 f"4{c}² from the diagonal of M; recheck that term, and the division that gave {c}")
-    for r in range(4):
+    allowed = pivots_allowed(M)
+    for r in sorted(range(4), key=lambda r: r in allowed):     # the pivot's sign last
         flipped = unit.copy()
         flipped[r] = -flipped[r]
         if _near(to_matrix(flipped), M, tol):
@@ -599,6 +604,9 @@ def _index(x, n):
 def _terms_problem(terms, M):
     """What is wrong with ``terms``, the E-42 terms of each of the matrices M (n, 3, 3); None."""
     T = floats(terms)
+    if T is not None and T.shape != (len(M), 4) and T.size == 4 * len(M) and T.shape[:1] == (
+            len(M),):
+        T = T.reshape(len(M), 4)                        # a list of rows (1, 4), K.diagonal()
     if T is None or T.shape != (len(M), 4):
         return (f"expected the four E-42 terms of each of your {len(M)} matrices, shape "
                 f"({len(M)}, 4); got {got(terms)}")
@@ -637,8 +645,9 @@ def check_pivots(terms, pivots, cube):
                      f"{got(pivots)}")
     given = []
     for n, p in enumerate(pivots):
-        if isinstance(p, str) and p in COMPONENTS:
-            given.append(COMPONENTS.index(p))
+        name = p if isinstance(p, str) else getattr(p, "name", None)    # a sympy symbol too
+        if isinstance(name, str) and name in COMPONENTS:
+            given.append(COMPONENTS.index(name))
         elif _index(p, 4):
             given.append(int(p))
         else:
@@ -693,7 +702,8 @@ def check_four_way_ties(four_way, cube):
     for n, signs in four_way.items():
         if int(n) in _unjudged(M):
             continue
-        s = floats(signs)
+        s = floats([{"+": 1, "-": -1}.get(x, x) if isinstance(x, str) else x for x in signs]
+                   if isinstance(signs, (list, tuple)) else signs)      # "+", "-", "+1" too
         if s is None or s.shape != (4,) or not np.isin(s, (-1, 1)).all():
             return wrong(f"matrix {n}: expected four signs, +1 or -1, for (q_s, q_i, q_j, q_k); "
                          f"got {got(signs)}")

@@ -25,7 +25,9 @@ class NotebookResult:
         If not, one line saying why (its time was up, the kernel died, ...).
     errors : tuple
         ``(cell index, "ZeroDivisionError: ...")`` for each cell that raised, the index
-        among all the notebook's cells.
+        among all the notebook's cells (a cell the notebook's time ran out in, too).
+    unrun_from : int or None
+        The index of the first cell that did not run because the notebook's time ran out.
     values : dict
         ``{name: encoded value}`` for each exported name the notebook defines (a name it does
         not define is absent); empty if the kernel could not be asked (timeout, output cap,
@@ -47,6 +49,7 @@ class NotebookResult:
     calls: dict = field(default_factory=dict)
     executed: str | None = None
     sandboxed: bool = True
+    unrun_from: int | None = None
 
 
 @dataclass(frozen=True)
@@ -120,11 +123,22 @@ def results(run, out, err, status, ended):
         elif ended == "overflow":
             why = f"the sandbox sent more than {_values_size(run.cap)}"
         else:
-            last = [x for x in err.strip().splitlines() if x.strip()]
-            detail = last[-1][:200] if last else f"exit status {status}"
-            why = f"the run ended before this notebook reported ({detail})"
+            why = f"the run ended before this notebook reported ({_ending(err, status)})"
         results[name] = NotebookResult(False, why, sandboxed=run.sandbox)
     return results
+
+
+def _ending(err, status):
+    """How a run that did not report ended: the signal that stopped it, else the last line of
+    its standard error that is not a kernel's own log (they all log at start), else its exit
+    status."""
+    signal = -status if status is not None and status < 0 else (
+        status - 128 if status is not None and 128 < status < 160 else None)
+    if signal:
+        return f"stopped by signal {signal}"
+    last = [x for x in err.strip().splitlines()
+            if x.strip() and not x.lstrip().startswith(("[IPKernelApp]", "[KernelApp]"))]
+    return last[-1][:200] if last else f"exit status {status}"
 
 
 def _values_size(n):
@@ -164,7 +178,8 @@ def _check_record(record, name, run):
     """The NotebookResult of one line of the runner's, checked field by field."""
     export_names = run.exports.get(name, [])
     call_counts = [(f, len(i)) for f, i in run.calls.get(name, [])]
-    expected = {"notebook", "ran", "why", "errors", "values", "calls", "executed"}
+    expected = {"notebook", "ran", "why", "errors", "unrun_from", "values", "calls",
+                "executed"}
     if set(record) != expected:
         raise ValueError(f"its fields are {sorted(record)[:10]}")
     ran, why = record["ran"], record["why"]
@@ -180,6 +195,9 @@ def _check_record(record, name, run):
             and e["cell"] >= 0 for e in errors):
         raise ValueError("errors is not a list of cells that raised")
     errors = tuple((e["cell"], _text(e["error"])) for e in errors)
+    unrun_from = record["unrun_from"]
+    if unrun_from is not None and (type(unrun_from) is not int or unrun_from < 0):
+        raise ValueError("unrun_from is not a cell's index")
     values = record["values"]
     if type(values) is not dict or not set(values) <= set(export_names):
         raise ValueError("values is not an object of the exported names")
@@ -199,7 +217,8 @@ def _check_record(record, name, run):
             raise ValueError("executed is not a notebook text")
         if len(executed) > run.limits.output:
             executed = None
-    return NotebookResult(ran, why, errors, values, checked, executed, sandboxed=run.sandbox)
+    return NotebookResult(ran, why, errors, values, checked, executed, sandboxed=run.sandbox,
+                          unrun_from=unrun_from)
 
 
 def _check_call(entry):

@@ -23,6 +23,7 @@ directory for all of them, the runner writes one line of JSON to its standard ou
 
     {"notebook": name, "ran": bool, "why": str or null,
      "errors": [{"cell": index, "error": "ZeroDivisionError: ..."}, ...],
+     "unrun_from": index or null,
      "values": {variable: encoded value}, "calls": {function: [result, ...]},
      "executed": notebook JSON text or null}
 
@@ -30,17 +31,20 @@ where a call's input is ``{"value": encoded}`` or ``{"variable": name}`` (the va
 variable of the notebook), and its result ``{"value": encoded}``, ``{"raised": "TypeError:
 ..."}`` or ``{"timeout": true}``. A cell that raises does not stop the notebook: like "Run
 All" with errors allowed, the next cells run, and ``errors`` lists each cell that raised (its
-index among the notebook's cells, markdown included); ``ran`` is false, with ``why``, only
-when the notebook stopped (its time was up, the kernel died or printed too much, or the
-notebook could not be read). Nothing else is written there: the kernels' own standard output goes
+index among the notebook's cells, markdown included). When the notebook's time runs out in a
+cell, that cell is interrupted (an error of its own), the cells after it do not run
+(``unrun_from`` is the first of them), and the export and the calls get a few seconds more.
+``ran`` is false, with ``why``, only when the notebook stopped for good (the kernel died,
+printed too much, or could not even be asked for its values, or the notebook could not be
+read). Nothing else is written there: the kernels' own standard output goes
 to /dev/null, their standard error to the runner's. Values are encoded by the harness cells
 that the runner sends to the kernel after the notebook's own cells (with values.py, see its
 docstring); they are never part of the executed notebook.
 
 The deadline of a notebook (``timeout`` seconds from when its kernel is ready) covers its
-cells, the export and the calls; a call that is still running at the deadline is
-``{"timeout": true}`` and so is every call after it. After a cell raised, the kernel is still
-asked for the exports and calls (the notebook is reported as not having run). After each
+cells, the export and the calls (with a few seconds more for these once a cell ran out of
+time); a call that is still running at the deadline is ``{"timeout": true}`` and so is every
+call after it. After each
 notebook, every process it left is killed: with ``own_pid_namespace`` every process of the
 namespace but this one and its parent, otherwise those that ended up as children of this
 runner (it is a child subreaper).
@@ -315,10 +319,18 @@ def load_values(path):
     return module
 
 
+TIMED_OUT = "CourseNotebookTimedOut"
+"""The error name nbclient gives a cell it interrupted when the notebook's time ran out."""
+
+GRACE = 15.0
+"""Seconds the export and the calls get once the notebook's time ran out in a cell (at most
+the notebook's own time)."""
+
+
 def new_record(name, why=None):
     """A notebook's result line, before anything ran (``why``: why nothing will)."""
-    return {"notebook": name, "ran": False, "why": why, "errors": [], "values": {},
-            "calls": {}, "executed": None}
+    return {"notebook": name, "ran": False, "why": why, "errors": [], "unrun_from": None,
+            "values": {}, "calls": {}, "executed": None}
 
 
 def run_one(job, name, text, work):
@@ -386,7 +398,9 @@ class Kernel:
             nb, timeout=self.timeout, startup_timeout=int(job["startup_timeout"]),
             kernel_name="python3", allow_errors=False, record_timing=False,
             shutdown_kernel="immediate", iopub_timeout=1, raise_on_iopub_timeout=False,
-            interrupt_on_timeout=False, resources={"metadata": {"path": work}},
+            interrupt_on_timeout=True, error_on_timeout={"ename": TIMED_OUT, "evalue": "",
+                                                         "traceback": []},
+            resources={"metadata": {"path": work}},
             extra_arguments=["--HistoryManager.enabled=False"])
         self.cap = OutputCap(self.client, job["output"])
         self.deadline = time.monotonic() + self.timeout + float(job["startup_timeout"])
@@ -401,26 +415,37 @@ class Kernel:
 
     def run_cells(self, record):
         """Every code cell in order, as "Run All" with errors allowed: a cell that raises is
-        recorded and the next one runs; a timeout or a dead kernel stops them all."""
-        from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+        recorded and the next one runs. When the notebook's time runs out, the cell running
+        is interrupted (and recorded as such), the cells after it do not run (``unrun_from``),
+        and the export and the calls get a little more (`GRACE`); a dead kernel stops it all."""
+        from nbclient.exceptions import CellExecutionError, DeadKernelError
 
         for index, cell in enumerate(self.nb.cells):
             if cell.cell_type != "code":
                 continue
             if time.monotonic() >= self.deadline:
-                self.stopped = "timeout"
+                self.ran_out(record, index)
                 return
             try:
                 self.client.execute_cell(cell, index)
             except CellExecutionError as error:
+                if error.ename == TIMED_OUT:
+                    record["errors"].append({"cell": index, "error": (
+                        f"TimeoutError: the notebook's {self.timeout:g} s ran out in this cell")})
+                    self.ran_out(record, index + 1)
+                    return
                 text = f"{error.ename}: {' '.join(str(error.evalue).split())}"
                 record["errors"].append({"cell": index, "error": text[:300]})
-            except CellTimeoutError:
-                self.stopped = "timeout"
-                return
             except DeadKernelError:
                 self.stopped = "printed" if self.overflowed() else "died"
                 return
+
+    def ran_out(self, record, index):
+        """The notebook's time is up before cell ``index``: the cells from there do not run,
+        and what is left (the export, the calls) gets `GRACE` seconds, or the notebook's own
+        time if that is less."""
+        record["unrun_from"] = index
+        self.deadline = time.monotonic() + min(GRACE, self.timeout)
 
     def export(self, record, name):
         """The exported values, if the kernel can still be asked."""
@@ -481,7 +506,7 @@ class Kernel:
     def harness(self, code):
         """Run one harness cell; its result line, or "timeout" / "overflow" / "died" /
         "nothing"."""
-        from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+        from nbclient.exceptions import CellExecutionError, DeadKernelError
 
         if self.deadline - time.monotonic() <= 0:
             return "timeout"
@@ -489,12 +514,10 @@ class Kernel:
         self.nb.cells.append(cell)
         try:
             self.client.execute_cell(cell, len(self.nb.cells) - 1, store_history=False)
-        except CellTimeoutError:
-            return "timeout"
         except DeadKernelError:
             return "overflow" if self.overflowed() else "died"
-        except CellExecutionError:
-            return "nothing"
+        except CellExecutionError as error:
+            return "timeout" if error.ename == TIMED_OUT else "nothing"
         finally:
             self.nb.cells.remove(cell)
         return result_line(cell)
