@@ -173,7 +173,7 @@ def grade_class(students, release, book, settings):
                     graded = future.result()
                 except Exception as error:              # the grader's own failure
                     graded = verdicts.failed(release, error)
-                book.add(student.safe, graded, settings.sandbox)
+                book.add(student, graded, settings.sandbox)
                 correct = sum(status == "correct" for status, _ in graded.verdicts.values())
                 print(f"{student.safe}: {correct} of {len(graded.verdicts)} correct", flush=True)
 

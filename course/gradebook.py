@@ -9,6 +9,7 @@ goes on from them.
 
 import csv
 import io
+import unicodedata
 
 from .exercises import STATUSES, exercise
 from .notebooks import write_atomic
@@ -20,34 +21,48 @@ class Book:
 
     def __init__(self, out, ids, feedback_dir=None, resume=False):
         self.out, self.ids, self.feedback_dir = out, ids, feedback_dir
-        self.grades, self.sandboxed = previous(out, ids) if resume else ({}, {})
+        self.grades, self.sandboxed, self.folders = previous(out, ids) if resume else ({}, {}, {})
         out.parent.mkdir(parents=True, exist_ok=True)
         if feedback_dir is not None:
             feedback_dir.mkdir(parents=True, exist_ok=True)
 
     def add(self, student, graded, sandboxed):
-        """One student graded: their feedback written, the gradebook written again."""
-        self.grades[student] = graded
-        self.sandboxed[student] = sandboxed
+        """One `course.intake.Student` graded: their feedback written, the gradebook written
+        again."""
+        self.grades[student.safe] = graded
+        self.sandboxed[student.safe] = sandboxed
+        self.folders[student.safe] = student.name
         if self.feedback_dir is not None:
-            write_atomic(self.feedback_dir / f"{student}.txt",
-                         feedback(student, graded, sandboxed))
+            write_atomic(self.feedback_dir / f"{student.safe}.txt",
+                         feedback(student.safe, graded, sandboxed))
         self.write()
 
     def write(self):
-        write_atomic(self.out, text(dict(sorted(self.grades.items())), self.ids, self.sandboxed))
+        write_atomic(self.out, text(dict(sorted(self.grades.items())), self.ids, self.sandboxed,
+                                    self.folders))
 
 
-def text(grades, ids, sandboxed):
-    """The gradebook as CSV text: student, one column per exercise, correct, of, sandbox."""
+def text(grades, ids, sandboxed, folders=None):
+    """The gradebook as CSV text: student (the safe name), folder (the hand-in's folder as it
+    is named, made safe for a spreadsheet only), one column per exercise, correct, of,
+    sandbox."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["student", *ids, "correct", "of", "sandbox"])
+    writer.writerow(["student", "folder", *ids, "correct", "of", "sandbox"])
     for student, graded in grades.items():
         statuses = [graded.verdicts[i][0] for i in ids]
-        writer.writerow([student, *statuses, statuses.count("correct"), len(ids),
+        writer.writerow([student, cell((folders or {}).get(student, student)), *statuses,
+                         statuses.count("correct"), len(ids),
                          "yes" if sandboxed.get(student, True) else "NO"])
     return out.getvalue()
+
+
+def cell(name):
+    """A folder's name as a spreadsheet may show it: control characters as ``?``, and a
+    leading ``= + - @`` (a formula) after a ``'``; the CSV writer quotes the rest."""
+    text = "".join("?" if unicodedata.category(c) in ("Cc", "Cf", "Cs", "Zl", "Zp") else c
+                   for c in name.encode("utf-8", "surrogateescape").decode("utf-8", "replace"))
+    return "'" + text if text.startswith(("=", "+", "-", "@")) else text
 
 
 def feedback(student, graded, use_sandbox):
@@ -73,11 +88,12 @@ def previous(out, ids):
         with open(out, encoding="utf-8", newline="") as f:
             rows = list(csv.DictReader(f))
     except FileNotFoundError:
-        return {}, {}
-    grades, sandboxed = {}, {}
+        return {}, {}, {}
+    grades, sandboxed, folders = {}, {}, {}
     for row in rows:
         if set(ids) <= set(row) and all(row[i] in STATUSES for i in ids):
             grades[row["student"]] = Graded({i: (row[i], "(graded before; --resume)")
                                              for i in ids})
             sandboxed[row["student"]] = row.get("sandbox") != "NO"
-    return grades, sandboxed
+            folders[row["student"]] = row.get("folder", row["student"])
+    return grades, sandboxed, folders

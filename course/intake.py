@@ -275,8 +275,10 @@ def safe_name(name):
 
 
 def _assign_safe_names(students):
+    """Unique safe names; a folder whose name is already safe keeps it (``x_y`` stays ``x_y``,
+    and ``x,y`` becomes ``x_y-2``, not the other way round)."""
     taken = set()
-    for student in sorted(students, key=lambda s: s.name):
+    for student in sorted(students, key=lambda s: (safe_name(s.name) != s.name, s.name)):
         base = safe_name(student.name)
         candidate = base
         n = 1

@@ -119,6 +119,8 @@ CUBE = "quatlib's list of the 24, their names and kinds (quatlib.cube), not in t
 EXPLAIN = "the steps of E.2.3 for any matrix (quatlib.explanation), not in the homework release"
 OPK = "rotation matrices from angles (quatlib.opk), not in the homework release"
 STRING = "runs code held in a string, which a review does not read"
+HELPERS = ("the self-checks' own helpers, which judge answers: an answer from the check, not "
+           "the work")
 
 RULES = (
     Rule("scipy.spatial.transform", f"scipy's Rotation.from_matrix (from_dcm) converts {MATRIX}"),
@@ -157,6 +159,12 @@ RULES = (
     Rule("course.demo", "the lecture demo: the steps of E.2.3 for any matrix"),
     Rule("course.handouts", "builds the answer key"),
     Rule("course.checks.after_due", "the after-due checks, which compare with all of quatlib"),
+    Rule("course.checks.homework._*", HELPERS),
+    Rule("course.checks.homework.diagnose", HELPERS),
+    Rule("course.checks.homework.judge_e23", HELPERS),
+    Rule("course.checks.homework.pivots_allowed", HELPERS),
+    Rule("course.checks.homework.drawn_cases", HELPERS),
+    Rule("course.checks.CHECKS", HELPERS),
     Rule("builtins.exec", STRING),
     Rule("builtins.eval", STRING),
     Rule("builtins.compile", STRING),
@@ -553,7 +561,34 @@ def flags_of(cell, names):
                 found[name] = (rule.why, node)
     flags = [flag(cell, name, why, node) for name, (why, node) in found.items()
              if not any(other.startswith(name + ".") for other in found)]
-    return sorted(flags + tables_of(cell, names), key=lambda f: f.line)
+    return sorted(flags + tables_of(cell, names) + searches_of(cell, names),
+                  key=lambda f: f.line)
+
+
+SEARCH = ("the self-check called from the student's own code, in a loop or on its verdict: an "
+          "answer searched for by trial with its messages")
+REPEATED = (ast.For, ast.AsyncFor, ast.While, ast.ListComp, ast.SetComp, ast.DictComp,
+            ast.GeneratorExp, ast.Lambda, ast.FunctionDef, ast.AsyncFunctionDef)
+
+
+def searches_of(cell, names):
+    """A flag for each call of the self-check (``check(...)``) in a loop, a comprehension or
+    a function, or whose verdict the code reads (``.ok``, ``.message``...): a search by trial.
+    A check called once, to show its verdict, is not flagged."""
+    parents = {child: node for node in ast.walk(cell.tree) for child in ast.iter_child_nodes(node)}
+    found = []
+    for node in ast.walk(cell.tree):
+        if not (isinstance(node, ast.Call) and names.resolve(node.func) in (
+                "course.check", "course.checks.check")):
+            continue
+        chain, above = [], parents.get(node)
+        while above is not None:
+            chain.append(above)
+            above = parents.get(above)
+        read = isinstance(parents.get(node), ast.Attribute)
+        if read or any(isinstance(a, REPEATED) for a in chain):
+            found.append(flag(cell, "course.check", SEARCH, node))
+    return found[:1]
 
 
 # --- what the student wrote --------------------------------------------------------------

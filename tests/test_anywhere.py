@@ -24,4 +24,4 @@ def test_a_class_is_graded_from_another_folder(tmp_path):
     done = run("course.grade", tmp_path / "submissions", "--out", "gradebook.csv", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     rows = (tmp_path / "gradebook.csv").read_text(encoding="utf-8").splitlines()
-    assert rows[1].startswith("someone,missing,")
+    assert rows[1].startswith("someone,someone,missing,")

@@ -30,7 +30,8 @@ def feedback(graded, student):
 def test_the_gradebook_has_a_row_per_student_and_a_column_per_exercise(graded):
     with open(graded["out"], encoding="utf-8", newline="") as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["student", *graded["ids"], "correct", "of", "sandbox"]
+    assert rows[0] == ["student", "folder", *graded["ids"], "correct", "of", "sandbox"]
+    assert [r[1] for r in rows[1:]] == [r[0] for r in rows[1:]]      # the folders are safe names
     assert [r[0] for r in rows[1:]] == sorted(graded["students"])
     assert {r[-1] for r in rows[1:]} == {"yes"}
     assert graded["run"].returncode == 0, graded["run"].stderr

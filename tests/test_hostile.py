@@ -521,7 +521,7 @@ def hostile(tmp_path_factory):
             "feedback_changed": tree_hash(feedback) != graded_feedback,
             "pack_changed": [p for p, h in pack_before.items() if tree_hash(ROOT / p) != h],
             "subs_changed": tree_hash(subs) != subs_before, "subs": subs,
-            "ids": rows[0][1:-3]}
+            "ids": rows[0][2:-3]}
 
 
 def row(hostile, safe):

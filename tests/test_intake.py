@@ -164,3 +164,12 @@ def test_an_unreadable_folder_is_reported(tmp_path, monkeypatch):
         (root / "locked").chmod(0o755)
     assert [s.name for s in students] == ["open"]
     assert problems == ["'locked': an unreadable folder, skipped"]
+
+
+def test_a_folder_whose_name_is_safe_keeps_it(tmp_path):
+    """``x_y`` stays ``x_y`` beside ``x,y``, which becomes ``x_y-2``: a student is never given
+    the safe name that another's folder already is."""
+    for name in ("x,y", "x_y"):
+        (tmp_path / name).mkdir()
+    students, _ = intake.collect(tmp_path, ["01_relations.ipynb"])
+    assert {s.name: s.safe for s in students} == {"x_y": "x_y", "x,y": "x_y-2"}

@@ -168,6 +168,24 @@ def single(M):
 q24 = e23(cube)
 '''
 
+ORACLE_FAILS = '''\
+import re
+fails = list(range(24))
+while True:
+    verdict = check("3.5", fails, cube)
+    found = re.match(r"matrix (\\d+) does not fail", verdict.message)
+    if not found:
+        break
+    fails.remove(int(found.group(1)))
+'''
+"""3.5 found by trial with the self-check's messages (a red team's, word for word)."""
+
+HELPER_KINDS = '''\
+from course.checks.homework import _kind
+kinds = [_kind(np.array(m)) for m in my_24]
+'''
+"""2.4 from the check's own private helper."""
+
 LOOKUP_E23 = '''\
 h = 0.5
 s = np.sqrt(2) / 2
@@ -257,6 +275,8 @@ def reviewed(releases, tmp_path_factory):
     submission(homework, subs / "copier-b", {"3.4": SHARED_E23_RENAMED})
     submission(homework, subs / "own-e23", {"3.4": OWN_E23})
     submission(homework, subs / "lookup", {"3.4": LOOKUP_E23})
+    submission(homework, subs / "oracle", {"3.5": ORACLE_FAILS})
+    submission(homework, subs / "helpers", {"2.4": HELPER_KINDS})
     submission(homework, subs / "markup", {"3.4": MARKUP})
     submission(homework, subs / "would-write", would_write(tmp))
     submission(homework, subs / "does-not-parse", {"3.4": "def e23(M:\n    return M\n"})
@@ -336,6 +356,12 @@ def test_library_calls_are_flagged_with_the_package_named(reviewed):
     assert rows["scipy"]["flagged"] == ("scipy.spatial.transform.Rotation.from_matrix "
                                         f"({THIRD}: from scipy.spatial.transform import Rotation)")
     assert rows["transforms3d"]["flagged"].startswith("transforms3d.quaternions.mat2quat (")
+
+
+def test_a_search_by_trial_and_the_checks_own_helpers_are_flagged(reviewed):
+    rows = reviewed["rows"]
+    assert rows["oracle"]["flagged"] == f"course.check ({THIRD}: import re)"
+    assert rows["helpers"]["flagged"].startswith("course.checks.homework._kind (02_the_24")
 
 
 def test_the_lookup_table_is_flagged(reviewed):
