@@ -17,6 +17,8 @@ def pytest_collection_modifyitems(items):
     short tests fill the gaps at the end instead of one long group starting last."""
     first = {"browser": 0, "grading": 1, "handouts": 2}
     for item in items:
+        if item.path.name in SLOW or item.get_closest_marker("browser"):
+            item.add_marker(pytest.mark.slow)
         path = item.path
         if path.suffix == ".ipynb":
             group = path.name
@@ -31,6 +33,13 @@ def pytest_collection_modifyitems(items):
             continue
         item.add_marker(pytest.mark.xdist_group(group))
     items.sort(key=lambda item: first.get(_group(item), 3 if item.path.suffix == ".ipynb" else 4))
+
+
+SLOW = ("test_browser.py", "test_handouts.py", "test_grade.py", "test_hostile.py",
+        "test_sandbox.py", "test_benchmark_grading.py", "test_new_exercise.py",
+        "test_anywhere.py")
+"""The tests that start sandboxes, kernels by the dozen or a browser: marked ``slow``, so that
+``pytest -m "not slow"`` is the quick loop (unit tests, doctests, every notebook under nbval)."""
 
 
 def _group(item):

@@ -27,10 +27,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import nbformat
-
 from .notebooks import (
-    NOTEBOOKS, ROOT, Parser, UsageError, is_notes, packages, read_notebook, refuse_overlap, run,
+    NOTEBOOKS, ROOT, Parser, UsageError, is_notes, nbformat, packages, read_notebook,
+    refuse_overlap, run,
     write_atomic, write_notebook,
 )
 

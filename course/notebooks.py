@@ -12,7 +12,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-import nbformat
+# nbformat checks notebooks with jsonschema, which imports the optional URI-syntax module
+# rfc3987_syntax when it is installed (JupyterLab brings it) and builds its grammar: 1.2 s of
+# every tool's start, for a format no notebook uses. The tools do without it; the sandbox's
+# runner does the same. Every tool imports nbformat from here.
+sys.modules.setdefault("rfc3987_syntax", None)
+import nbformat  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 """The pack's folder, found from this package (installed in place with ``pip install -e .``), so

@@ -42,9 +42,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import nbformat
-
 from . import edition, intake
+from .notebooks import nbformat
 from . import exercises
 from .notebooks import NOTEBOOKS, Parser, UsageError, read_notebook, refuse_overlap, run, \
     write_atomic

@@ -5,6 +5,9 @@ cell's source or outputs), and the test suite checks that it was run:
 
     .venv/bin/python -m course.slides notebooks/*.ipynb
 
+To present, copy the notebooks elsewhere first (running a deck and opening its slideshow save
+the notebook): ``python -m course.slides --present FOLDER``.
+
 The rule, in order:
 
 - a markdown cell tagged ``notes`` is a speaker-notes cell (``notes``): RISE shows it only in
@@ -26,7 +29,11 @@ and each is written atomically.
 """
 
 
-from .notebooks import Parser, is_notes, read_notebook, run, write_notebook
+import sys
+from pathlib import Path
+
+from .notebooks import (NOTEBOOKS, Parser, UsageError, is_notes, read_notebook, refuse_overlap,
+                        run, write_atomic, write_notebook)
 
 RISE = {"scroll": True, "theme": "white"}
 """The notebook-level RISE settings this sets (they override JupyterLab's RISE settings)."""
@@ -103,12 +110,42 @@ def apply(nb):
     return nb
 
 
+PRESENTED = ("*.ipynb", "*.css", "my_24.json")
+"""What a copy to present from holds: the notebooks, their style sheets, notebook 02's 24."""
+
+
+def present(folder):
+    """Copy the instructor's notebooks, style sheets and ``my_24.json`` to ``folder``, to
+    present from: running a deck and opening its slideshow save the notebook, which would
+    leave the committed ones changed. Returns the files written."""
+    folder = Path(folder)
+    refuse_overlap(folder, "a copy to present from", "lectures/")
+    files = sorted({path for pattern in PRESENTED for path in NOTEBOOKS.glob(pattern)})
+    for path in files:
+        if path.suffix == ".ipynb":
+            read_notebook(path)                           # every one valid before writing any
+    folder.mkdir(parents=True, exist_ok=True)
+    for path in files:
+        write_atomic(folder / path.name, path.read_bytes())
+    return [folder / path.name for path in files]
+
+
 def main(argv=None):
     parser = Parser(description=__doc__)
-    parser.add_argument("notebooks", nargs="+", metavar="NOTEBOOK.ipynb",
+    parser.add_argument("notebooks", nargs="*", metavar="NOTEBOOK.ipynb",
                         help="the notebooks to give slide types (changed in place)")
-    paths = parser.parse_args(argv).notebooks
-    notebooks = [(path, read_notebook(path)) for path in paths]       # all, before writing any
+    parser.add_argument("--present", metavar="FOLDER", type=Path,
+                        help="instead, copy the notebooks to FOLDER to present from")
+    args = parser.parse_args(argv)
+    if args.present is not None:
+        if args.notebooks:
+            raise UsageError("--present copies every notebook: give no notebook with it")
+        present(args.present)
+        print(f"present from {args.present}: {sys.executable} -m jupyter lab {args.present}")
+        return
+    if not args.notebooks:
+        raise UsageError("expected the notebooks to give slide types, or --present FOLDER")
+    notebooks = [(path, read_notebook(path)) for path in args.notebooks]   # all, then write
     for path, nb in notebooks:
         write_notebook(path, apply(nb))
 

@@ -12,9 +12,8 @@ import ast
 import re
 from dataclasses import dataclass
 
-import nbformat
-
 from . import values
+from .notebooks import nbformat
 from .exercises import STATUSES, judge, of_release
 from .hidden import Replay
 

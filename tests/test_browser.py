@@ -1,5 +1,6 @@
-"""Every notebook in JupyterLab, in a real browser: it runs, shows no error (in its outputs or
-on the page's console), draws its figures. In notebook 05, the arrow keys on the angle slider
+"""Every notebook in JupyterLab, in a real browser: it shows no error (in its outputs or on
+the page's console) and draws its figures, as stored (nbval runs them all); notebook 05 is
+run there, for its live controls. In notebook 05, the arrow keys on the angle slider
 change the quaternion and the figure shown, in JupyterLab and in the RISE slideshow (where the
 deck stays on its slide), and 20 slider steps are timed from the key press to the new figure.
 Every deck in the RISE slideshow at a projector's 1280×720: each slide fits without
@@ -163,9 +164,9 @@ PROMPTS = """() => [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')
                    .map(p => p.textContent.trim())"""
 
 
-def run_all_cells(page, base, token, name):
-    """Open notebook ``name``, clear its stored outputs, run all its cells from the Run menu,
-    and wait until every cell has run, or the run stopped at an error. Returns the prompts."""
+def open_notebook(page, base, token, name):
+    """Open notebook ``name`` as it is stored, and wait for its kernel to be idle. Returns
+    the prompts of its cells."""
     page.evaluate("name => window.jupyterapp.commands.execute('docmanager:open', {path: name})", name)
     page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
                            timeout=RUN_TIMEOUT_MS)
@@ -174,6 +175,13 @@ def run_all_cells(page, base, token, name):
                and s["kernel"]["execution_state"] == "idle"] or len(api(base, token, "kernels")) != 1:
         assert time.monotonic() < deadline, f"the kernel of {name} did not settle in 60 s"
         time.sleep(0.25)
+    return page.evaluate(PROMPTS)
+
+
+def run_all_cells(page, base, token, name):
+    """Open notebook ``name``, clear its stored outputs, run all its cells from the Run menu,
+    and wait until every cell has run, or the run stopped at an error. Returns the prompts."""
+    open_notebook(page, base, token, name)
     menu(page, "Edit", "Clear Outputs of All Cells")
     menu(page, "Run", "Run All Cells")
     page.wait_for_function(
@@ -231,14 +239,20 @@ lays out every slide differently (README, "Presenting"). Only this exact message
 through: any other error on the slideshow page, or any error on the JupyterLab page, fails."""
 
 
+LIVE = "05_live_demo.ipynb"
+"""The notebook run in the browser: its live controls need a kernel. The others are shown as
+they are stored (nbval runs every notebook and compares the outputs it stores)."""
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs_in_the_browser(page, lab, path, record_property):
+def test_notebook_shows_in_the_browser(page, lab, path, record_property):
     base, token = lab
     SCREENSHOTS.mkdir(exist_ok=True)
     errors = []
     stop = page_errors(page, errors)
+    live = path.name == LIVE
     try:
-        prompts = run_all_cells(page, base, token, path.name)
+        prompts = (run_all_cells if live else open_notebook)(page, base, token, path.name)
     finally:
         page.screenshot(path=SCREENSHOTS / f"{path.stem}.png")
     stderr = page.locator('[data-mime-type="application/vnd.jupyter.stderr"]')
@@ -253,7 +267,6 @@ def test_notebook_runs_in_the_browser(page, lab, path, record_property):
     widths = images.evaluate_all("images => images.map(img => img.naturalWidth)")
     assert all(w > 0 for w in widths), f"{path.name}: figures that did not render: {widths}"
 
-    live = path.name.startswith("05_")
     if live:
         check_the_live_demo(page, path)
         measure_the_live_demo(page, "JupyterLab", record_property)

@@ -75,7 +75,7 @@ def test_every_link_between_pages_exists():
 ALIASES = {"ql": "quatlib", "audit": "course.audit", "demo": "course.demo",
            "plots": "course.plots", "pictures": "course.pictures"}
 NAME = re.compile(r"(?<![\w./])((?:course|quatlib|ql|audit|demo|plots|pictures)"
-                  r"(?:\.[A-Za-z_]\w*)+)(?![\w/])")
+                  r"(?:\.[A-Za-z_]\w*)+)(?![\w/*])")
 
 
 def resolves(dotted):

@@ -44,7 +44,6 @@ import pytest
 
 from conftest import ROOT, WRAPPER, honest_sources, submission
 
-sys.modules.setdefault("rfc3987_syntax", None)  # see test_sandbox.py
 import nbformat  # noqa: E402
 import nbformat.v4 as v4  # noqa: E402
 

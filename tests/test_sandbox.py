@@ -29,11 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# nbformat imports jsonschema, which imports this optional URI-syntax module when it is
-# installed; building its grammar takes seconds and no notebook here needs it (the runner
-# does the same).
-sys.modules.setdefault("rfc3987_syntax", None)
-import nbformat.v4 as v4  # noqa: E402
+import nbformat.v4 as v4
 
 from course import sandbox
 from course.sandbox import available, protocol, view
@@ -660,7 +656,6 @@ def test_a_line_that_is_no_exact_pin_is_refused(tmp_path):
 
 VIEW_SCRIPT = """\
 import json, sys
-sys.modules.setdefault("rfc3987_syntax", None)
 from course.sandbox import Limits, Packages, run_notebooks
 job = json.load(open({job!r}))
 view = Packages.from_pins(job["environment"])

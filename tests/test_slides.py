@@ -73,3 +73,24 @@ def test_notes_cells_are_notes_and_invisible_to_the_rule():
              new_markdown_cell("Now this:"), new_markdown_cell("## Not a slide", metadata=notes),
              new_code_cell("x = 1", metadata=notes)]
     assert slides.slide_types(cells) == ["slide", "-", "notes", "subslide", "notes", "-"]
+
+
+def test_a_copy_to_present_from_leaves_the_notebooks_alone(tmp_path):
+    """--present copies the notebooks, their style sheets and my_24.json, and touches nothing
+    in notebooks/; it refuses a folder inside the instructor's."""
+    import subprocess
+    import sys
+
+    from course.notebooks import NOTEBOOKS
+
+    before = {p.name: p.read_bytes() for p in NOTEBOOKS.iterdir() if p.is_file()}
+    done = subprocess.run([sys.executable, "-m", "course.slides", "--present",
+                           str(tmp_path / "lectures")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    copied = {p.name: p.read_bytes() for p in (tmp_path / "lectures").iterdir()}
+    assert copied == {n: b for n, b in before.items()
+                      if n.endswith((".ipynb", ".css")) or n == "my_24.json"}
+    assert {p.name: p.read_bytes() for p in NOTEBOOKS.iterdir() if p.is_file()} == before
+    refused = subprocess.run([sys.executable, "-m", "course.slides", "--present",
+                              str(NOTEBOOKS / "copy")], capture_output=True, text=True)
+    assert refused.returncode == 2 and "refusing to write a copy to present from" in refused.stderr
