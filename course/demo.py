@@ -322,10 +322,13 @@ class LiveFigure:
 TEXT_STYLE = "margin: 0 0 0.3em; font-size: 11px; line-height: 1.25"
 """The style of the demo's summary (title, M, both quaternions)."""
 
-STEPS_STYLE = "margin: 0 0 0.3em; font-size: 10px; line-height: 1.2"
-"""The style of the demo's two boxes of steps, each `Explanation.html` (13 lines when it
-divides, its first one wrapped): small and close, so that the slide holds the controls, the
-figure, the summary and both at 1280 × 720 (tests/test_browser.py checks the deck)."""
+STEPS_STYLE = "margin: 0 0 0.3em; font-size: var(--jp-content-font-size1, 14px); line-height: 1.3"
+"""The style of the demo's steps, one `Explanation` at a time (12 lines): the size of the
+notebook's body text, so that a lecture hall can read them on the slide at 1280 × 720
+(tests/test_browser.py measures both on the slide, and checks that the deck fits)."""
+
+STEPS = (("steps of E.2.3", "explanation"), ("steps of always q_s", "q_s_explanation"))
+"""The demo's choice of whose steps it shows: (label, key of `live_state`'s state)."""
 
 SUBSCRIPTS = ("<style>.quatlib-live-steps :is(sub, sup), .quatlib-live-q-s :is(sub, sup) "
               "{font-size: 75%; line-height: 0; position: relative; vertical-align: baseline} "
@@ -360,31 +363,37 @@ def html_style(exact):
     return s
 
 
-def steps_html(explanation):
+def steps_html(explanation, header=True):
     """The steps of an `quatlib.explanation.Explanation` as HTML: one ``<div>`` a line, in a
-    ``<div class="e23-steps">``; no script, no style sheet needed."""
-    lines = explanation.lines(html_style(explanation.exact))
+    ``<div class="e23-steps">``; no script, no style sheet needed. ``header=False`` leaves
+    out its first line (which method, which M)."""
+    lines = explanation.lines(html_style(explanation.exact))[0 if header else 1:]
     return '<div class="e23-steps">' + "".join(f"<div>{line}</div>" for line in lines) + "</div>"
 
 
 def _box(explanation, css_class, after=()):
     """`steps_html` (one ``<div>`` a line) in a box of class ``css_class``, then the text
     lines ``after``."""
-    return (f'<div class="{css_class}" style="{STEPS_STYLE}">' + steps_html(explanation)
+    return (f'<div class="{css_class}" style="{STEPS_STYLE}">' + steps_html(explanation, False)
             + "".join(f"<div>{html.escape(line)}</div>" for line in after) + "</div>")
 
 
-def live_html(state):
+def live_html(state, steps="explanation"):
     """The text of the demo for ``state`` (from `live_state`), as two HTML fragments: the
-    summary (title, M, both quaternions), and the steps of E.2.3 (`Explanation.html`) over
-    those of "always q_s" and its verdict."""
-    pivot = COMPONENTS[state["pivot"]]
+    summary (title, M, both quaternions), and the steps of E.2.3 (``steps="explanation"``)
+    or of "always q_s" with its verdict (``"q_s_explanation"``), as `STEPS` offers them; M is
+    in the summary, so the steps start at the four terms."""
+    if steps not in dict(map(reversed, STEPS)):
+        raise ValueError(f"expected steps to be one of {[key for _, key in STEPS]}; "
+                         f"got {shown(steps)}")
     summary = _pre(state["summary"], "quatlib-live-summary")
-    steps = (SUBSCRIPTS
-             + f"<b>E.2.3, pivot {pivot}</b>" + _box(state["explanation"], "quatlib-live-steps")
-             + "<b>always q_s</b>" + _box(state["q_s_explanation"], "quatlib-live-q-s",
-                                          [state["verdict"]]))
-    return summary, steps
+    if steps == "explanation":
+        title = f"E.2.3, pivot {COMPONENTS[state['pivot']]}"
+        box = _box(state["explanation"], "quatlib-live-steps")
+    else:
+        title = "always q_s"
+        box = _box(state["q_s_explanation"], "quatlib-live-q-s", [state["verdict"]])
+    return summary, SUBSCRIPTS + f"<b>{title}</b>" + box
 
 
 KEYS_TO_WIDGETS = """<script>
@@ -436,7 +445,8 @@ def live_demo(name, azimuth, elevation, degrees, printed):
     -------
     ipywidgets.HBox
         The controls over the figure, beside the summary (title, M, both quaternions) over
-        the steps: laid out for a 1280 × 720 slide. Changing a control recomputes
+        the steps, of E.2.3 or of "always q_s" as a toggle of its own (`STEPS`) picks: laid
+        out for a 1280 × 720 slide. Changing a control recomputes
         `live_state`, updates the figure in place and sends it, as `LiveFigure.img` (PNG and
         alt text), to an HTML widget. Its ``live`` attribute is the `LiveFigure`.
     """
@@ -451,6 +461,7 @@ def live_demo(name, azimuth, elevation, degrees, printed):
                              f"got {shown(control)}")
     figure = LiveFigure()
     summary, steps, image = widgets.HTML(), widgets.HTML(), widgets.HTML()
+    which = widgets.ToggleButtons(options=STEPS, style={"button_width": "150px"})
     keys = widgets.Output(layout={"height": "0px", "overflow": "hidden"})
     keys.append_display_data(HTML(KEYS_TO_WIDGETS))
     for widget in (summary, steps):
@@ -460,13 +471,14 @@ def live_demo(name, azimuth, elevation, degrees, printed):
         state = live_state(**{what: c.value for what, c in controls.items()})
         figure.update(state)
         image.value = figure.img()                  # the figure first: it takes longest
-        summary.value, steps.value = live_html(state)
+        summary.value, steps.value = live_html(state, which.value)
 
     show()
-    for control in controls.values():
+    for control in (*controls.values(), which):
         control.observe(show, names="value")
     left = widgets.VBox([name, printed, widgets.HBox([azimuth, elevation]), degrees, image],
                         layout={"width": "560px", "flex": "0 0 auto"})
-    box = widgets.HBox([left, widgets.VBox([summary, steps, keys], layout={"flex": "1 1 auto"})])
+    box = widgets.HBox([left, widgets.VBox([summary, which, steps, keys],
+                                           layout={"flex": "1 1 auto"})])
     box.live = figure
     return box

@@ -414,12 +414,24 @@ def check_the_live_demo_in_the_slideshow(rise, path):
     assert after == pytest.approx(before + 0.03)
     q, _ = shown_q(rise)
     np.testing.assert_allclose(q, expected_q(after), rtol=0, atol=5e-7)
+    steps, body = rise.evaluate(TEXT_SIZES)
+    assert steps >= body - 0.5, (f"on the demo slide the steps of E.2.3 are {steps:.1f} px "
+                                 f"text, smaller than the body text's {body:.1f} px")
     rise.screenshot(path=SCREENSHOTS / f"{path.stem}-slideshow.png")
     in_view(rise)
     rise.locator(".reveal .controls .navigate-right").click()   # the deck's › button moves on
     rise.wait_for_function(f"() => JSON.stringify(({PRESENT})()) !== '{json.dumps(slide)}'",
                            timeout=10_000)
     assert float(angle_slider(rise).locator(".widget-readout").inner_text()) == after
+
+
+TEXT_SIZES = """() => {
+    const slide = document.querySelector('.reveal .slides section.present');
+    const scale = slide.getBoundingClientRect().width / slide.offsetWidth;   // reveal's scaling
+    const px = e => parseFloat(getComputedStyle(e).fontSize) * scale;
+    return [px(slide.querySelector('.quatlib-live-steps')),
+            px(slide.querySelector('.jp-RenderedMarkdown p'))]; }"""
+"""The size on the screen of the demo's steps and of the slide's body text, in pixels."""
 
 
 def in_view(rise):
@@ -512,39 +524,49 @@ SPEAKER_VIEW_DECK = "01_relations.ipynb"
 
 
 def check_the_speaker_view(rise, path):
-    """Key s opens reveal.js's speaker view in a new window; on a slide with a notes cell it
-    shows that cell's text (its Markdown source, then the rendered text)."""
-    from playwright.sync_api import TimeoutError as Timeout
-
-    with rise.context.expect_page() as opened:
+    """Key s opens reveal.js's speaker view in a new window. On a slide whose notes hold math,
+    it shows the notes once, rendered, with their math drawn (the extension of
+    course/speaker_view gives the view MathJax's styles and hides the cell's Markdown source),
+    and the two slide previews show no help button of their own."""
+    slides = [(h, 0) for h in range(len(rise.evaluate(SLIDES)))]
+    h, v = next((h, v) for h, v in slides[1:] if rise.evaluate(
+        "([h]) => !!document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})"
+        " > section:first-child aside.notes mjx-container`)", [h, v]))
+    notes = rise.evaluate("([h]) => document.querySelector(`.reveal .slides > section:nth-of-type("
+                          "${h + 1}) aside.notes .jp-RenderedMarkdown`).textContent", [h])
+    first = notes.strip()[:25]
+    go_to(rise, 0, 0)          # the view's previews start on the first slide and take the deck
+    with rise.context.expect_page() as opened:        # there: open it on the first slide
         rise.keyboard.press("s")
     view = opened.value
     try:
-        view.wait_for_function("""() => { const frames = [...document.querySelectorAll('iframe')];
-            return frames.length == 2 && frames.every(f => f.contentDocument &&
-                f.contentDocument.querySelector('.reveal.ready section.present')); }""",
+        view.set_viewport_size({"width": 1400, "height": 900})
+        view.wait_for_function("""() => [...document.querySelectorAll('iframe')].filter(f =>
+            f.contentDocument && f.contentDocument.querySelector('.reveal.ready')).length == 2""",
                                timeout=RUN_TIMEOUT_MS)
-        slides = [(h, 0) for h in range(len(rise.evaluate(SLIDES)))]
-        h, v = next((h, v) for h, v in slides[1:] if rise.evaluate(
-            "([h]) => !!document.querySelector(`.reveal .slides > section:nth-of-type(${h + 1})"
-            " > section:first-child aside.notes`)", [h, v]))
         go_to(rise, h, v)
-        notes = rise.evaluate("() => document.querySelector('section.present aside.notes').innerText")
-        assert notes.strip()
-        shown = """text => { const n = document.querySelector('.speaker-controls-notes');
-            return n && !n.classList.contains('hidden') && n.innerText.includes(text); }"""
-        deadline = time.monotonic() + 180          # a loaded machine: the view connects late
-        while True:             # the view shows a slide's notes once it is connected to the deck
-            try:
-                view.wait_for_function(shown, arg=notes.strip()[:60], timeout=1_000)
-                break
-            except Timeout:     # not connected yet (a busy machine): change slides and back
-                assert time.monotonic() < deadline, "the speaker view never showed the notes"
-                go_to(rise, 0, 0)
-                go_to(rise, h, v)
+        view.wait_for_function("""text => { const n = document.querySelector('.speaker-controls-notes');
+            return !n.classList.contains('hidden') && n.innerText.includes(text); }""",
+                               arg=first, timeout=RUN_TIMEOUT_MS)
+        shown = view.evaluate("""() => {
+            const value = document.querySelector('.speaker-controls-notes .value');
+            const math = [...value.querySelectorAll('mjx-container')].filter(m => m.offsetParent);
+            const glyphs = [...value.querySelectorAll('mjx-c')];     // one per character
+            const help = [...document.querySelectorAll('iframe')].map(f =>
+                f.contentDocument.querySelector('#help-b')).filter(b => b && b.getClientRects().length > 0);
+            return {text: value.innerText, math: math.length,
+                    glyphs: glyphs.length,
+                    drawn: glyphs.filter(c => c.getBoundingClientRect().width > 0).length,
+                    help: help.length}; }""")
         view.screenshot(path=SCREENSHOTS / f"{path.stem}-speaker-view.png")
     finally:
         view.close()
+    assert shown["text"].count(first) == 1, f"the notes are not shown once: {shown['text']!r}"
+    assert "**" not in shown["text"] and "$" not in shown["text"], \
+        f"the speaker view shows the notes' Markdown source: {shown['text']!r}"
+    assert shown["math"] > 0 and shown["drawn"] == shown["glyphs"], \
+        f"of the {shown['glyphs']} characters of the notes' math, {shown['drawn']} are drawn"
+    assert shown["help"] == 0, "the slide previews show the deck's help button"
 
 
 def go_to(rise, h, v, timeout=60):

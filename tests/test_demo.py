@@ -309,7 +309,8 @@ def test_live_demo_follows_its_controls():
                     printed=widgets.ToggleButtons(options=[("computed", False), ("printed", True)]))
     box = demo.live_demo(**controls)
     live = box.live
-    image, summary, steps = (w for w in box.children[0].children[-1:] + box.children[1].children[:2])
+    image, summary, which, steps = (w for w in box.children[0].children[-1:]
+                                    + box.children[1].children[:3])
     first = image.value
     controls["degrees"].value = 179.99
     state = slider_state(179.99)
@@ -317,6 +318,12 @@ def test_live_demo_follows_its_controls():
     assert (summary.value, steps.value) == demo.live_html(state)
     assert html.escape(state["summary"][-3]) in summary.value
     controls["name"].value = "edge half-turn 180° about +x+y"
-    assert "fails" in summary.value and "cannot divide by q_s" in steps.value
+    assert "fails" in summary.value and "cannot divide by q_s" not in steps.value
+    which.value = "q_s_explanation"                    # the steps of "always q_s"
+    state = demo.live_state("edge half-turn 180° about +x+y")
+    assert steps.value == demo.live_html(state, "q_s_explanation")[1]
+    assert "cannot divide by q_s" in steps.value
     with raises("expected printed to be an ipywidgets control", "got True"):
         demo.live_demo(**{**controls, "printed": True})
+    with raises("expected steps to be one of ['explanation', 'q_s_explanation']", "got 'q'"):
+        demo.live_html(state, "q")
