@@ -51,10 +51,16 @@ def slide_type(cell, previous=None):
     'subslide'
     >>> slide_type(new_markdown_cell("All four terms are 1."), previous=new_code_cell("terms"))
     'subslide'
+
+    The import cell is skipped; other code stays on its slide:
+
     >>> slide_type(new_code_cell("import numpy as np\\n\\nimport quatlib as ql"))
     'skip'
     >>> slide_type(new_code_cell("ql.from_matrix(M1)"))
     '-'
+
+    A figure after a code cell starts a subslide; a cell tagged ``notes`` is a speaker note:
+
     >>> slide_type(new_code_cell('plots.show(fig, "The 24.")'), previous=new_code_cell("print(t)"))
     'subslide'
     >>> slide_type(new_markdown_cell("Say: ...", metadata={"tags": ["notes"]}))
