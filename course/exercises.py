@@ -41,7 +41,8 @@ class Exercise:
     regular expressions, matched case-insensitively, that the tests look for in everything a
     release holds and find in the instructor's notebooks. ``right`` and ``wrong`` hold
     ``(source of the answer cell, start of the check's message)`` pairs: forms of a right
-    answer a student writes, and wrong answers, for the tests."""
+    answer a student writes, and wrong answers, for the tests. ``points`` is what the exercise is worth (`credit`
+    says how much of it a verdict earns)."""
 
     id: str
     notebook: str
@@ -54,8 +55,11 @@ class Exercise:
     giveaways: tuple = ()
     right: tuple = ()
     wrong: tuple = ()
+    points: float = 1
 
     def __post_init__(self):
+        if not (isinstance(self.points, (int, float)) and 0 < self.points < float("inf")):
+            raise ValueError(f"exercise {self.id}: expected points > 0; got {self.points!r}")
         if getattr(self.check, "exercise", None) != self.id:
             raise ValueError(f"exercise {self.id}: its check {self.check.__name__} is registered "
                              f"for {getattr(self.check, 'exercise', None)!r}")
@@ -236,8 +240,32 @@ def of_release(release):
     return [e for e in EXERCISES if e.notebook in release.notebooks]
 
 
+PARTIAL_CREDIT = ("an exercise with hidden cases whose public check passes but some hidden "
+                  "cases fail earns half its points, plus the other half in proportion to the "
+                  "hidden cases passed")
+"""The one rule of partial credit; every other verdict earns all of an exercise's points
+(correct) or none."""
+
+
+def credit(e, status, hidden=None):
+    """The fraction of exercise ``e``'s points a verdict earns (`PARTIAL_CREDIT`): 1 when
+    ``status`` is "correct"; for ``hidden`` ``(failed, total)``, the count of hidden cases
+    that failed where the public check passed, one half plus half the share passed; else 0.
+
+    >>> credit(exercise("3.4"), "wrong", (10, 40))
+    0.875
+    """
+    if status == "correct":
+        return 1.0
+    if hidden is not None and e.hidden is not None:
+        failed, total = hidden
+        return 0.5 + 0.5 * (total - failed) / total if total else 0.5
+    return 0.0
+
+
 def judge(e, answers, given, outcomes=None):
-    """The verdict ``(status, message)`` of exercise ``e`` on the student's answer values, for
+    """The verdict ``(status, message, credit)`` of exercise ``e`` on the student's answer
+    values (``credit``: the fraction of its points it earns, `credit`), for
     grading: ``answers`` holds one value per answer variable, ``given`` one per `given` (the
     earlier exercise's answer, carried forward), ``outcomes`` what the student's function did
     on the exercise's hidden inputs (`course.keys.Hidden`), if it has them.
@@ -252,14 +280,15 @@ def judge(e, answers, given, outcomes=None):
         status, message = verdict.status, " ".join(verdict.message.split())
     except Exception as error:                       # a broken answer must not stop grading
         return "error", (f"the check raised {type(error).__name__}: "
-                         f"{' '.join(str(error).split())}")
+                         f"{' '.join(str(error).split())}"), 0.0
     if e.hidden is not None and status == "correct":
         failed, total = e.hidden.judge(outcomes)
         if failed:
             what, problem = failed[0]
-            status, message = "wrong", (f"{e.hidden.checked}: right; hidden cases: {len(failed)} "
-                                        f"of {total} wrong; the first, {what}: {problem}")
-    return status, message
+            message = (f"{e.hidden.checked}: right; hidden cases: {len(failed)} of {total} "
+                       f"wrong; the first, {what}: {problem}")
+            return "wrong", message, credit(e, "wrong", (len(failed), total))
+    return status, message, credit(e, status)
 
 
 STATUSES = ("correct", "wrong", "not attempted", "error", "missing")

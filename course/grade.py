@@ -31,7 +31,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import edition, gradebook, intake, sandbox, verdicts
+from . import downloads, edition, gradebook, intake, late, sandbox, verdicts
+from .gradebook import no_notebook_note
 from .exercises import exercises_of, of_release
 from .notebooks import NOTEBOOKS, ROOT, Parser, UsageError, packages, run
 
@@ -76,13 +77,34 @@ def _positive(kind):
     return parse
 
 
+def _when(text):
+    try:
+        return late.when(text, "--due")
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _percent(text):
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 100:
+        raise argparse.ArgumentTypeError(f"expected a percentage from 0 to 100; got {text!r}")
+    return value
+
+
 def parser():
     """The command line (see the module's docstring)."""
     parser = Parser(description=__doc__,
                     epilog="Each student's code runs in a sandbox of its own; --no-sandbox "
                            "runs it with your permissions.")
     defaults = sandbox.Limits()
-    parser.add_argument("submissions", type=Path, help="a folder with one folder per student")
+    parser.add_argument("submissions", type=Path,
+                        help="a folder with one folder per student, or an LMS's download of "
+                             "the assignment: Canvas's or Moodle's zip, or the zip unpacked")
+    parser.add_argument("--lms", choices=["auto", "folders", "canvas", "moodle"], default="auto",
+                        help="how SUBMISSIONS is laid out (default: %(default)s, from its names)")
     parser.add_argument("--out", type=Path, default=Path("gradebook.csv"),
                         help="the gradebook to write (default: %(default)s)")
     parser.add_argument("--feedback", type=Path, metavar="DIR",
@@ -93,6 +115,23 @@ def parser():
                         help="students graded at once (default: the number of cores, %(default)s)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the students already in the gradebook; grade the others")
+    parser.add_argument("--only", metavar="STUDENT",
+                        help="grade this one student again (their folder name, gradebook name "
+                             "or LMS id) into the existing gradebook, keeping every other row")
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="show a progress bar on stderr (default: when it is a terminal)")
+    group = parser.add_argument_group("late work (course.late)")
+    group.add_argument("--due", type=_when, metavar="WHEN",
+                       help="the due date and time, ISO 8601 (2026-12-17T23:59): each row "
+                            "gets its days late")
+    group.add_argument("--late-penalty", type=_percent, default=0.0, metavar="PERCENT",
+                       help="percent of the points off per day late or part of one "
+                            "(default: %(default)g, lateness costs nothing)")
+    group.add_argument("--late-cap", type=_percent, default=100.0, metavar="PERCENT",
+                       help="the most the late penalty takes off, in percent (default: %(default)g)")
+    group.add_argument("--times", type=Path, metavar="CSV",
+                       help="when each student handed in: a CSV with the columns student and "
+                            "submitted (ISO 8601); it wins over what the download says")
     parser.add_argument("--no-sandbox", action="store_true",
                         help="run the students' code without a sandbox, with your permissions")
     group = parser.add_argument_group("limits, per student and notebook")
@@ -119,8 +158,17 @@ def limits(args):
 def check_paths(args):
     """UsageError for a submissions folder that is not one, or outputs that would land in the
     instructor's files or on a folder."""
-    if not args.submissions.is_dir():
-        raise UsageError(f"{args.submissions}: expected a folder of student folders")
+    if not (args.submissions.is_dir() or args.submissions.is_file()):
+        raise UsageError(f"{args.submissions}: expected a folder of student folders or an "
+                         "LMS's zip download; there is no such file or folder")
+    if args.only and args.resume:
+        raise UsageError("--only regrades one student and keeps the rest: give it without "
+                         "--resume")
+    if args.only and not args.out.is_file():
+        raise UsageError(f"--only {args.only}: expected the gradebook to regrade into; there "
+                         f"is no {args.out}")
+    if args.due is None and (args.late_penalty or args.times):
+        raise UsageError("--late-penalty and --times need --due, the due date")
     _refuse_instructor_files(args.out, "the gradebook")
     if args.out.is_dir():
         raise UsageError(f"--out {args.out} is a folder; expected a file name such as gradebook.csv")
@@ -156,11 +204,17 @@ class Settings:
     view: sandbox.Packages
 
 
-def grade_class(students, release, book, settings):
+def grade_class(students, release, book, settings, late=None, progress=False):
     """Grade ``students`` (`course.intake.Student`) ``settings.jobs`` at a time, each into the
-    ``book`` as soon as they are graded; a student whose grading fails is that student's row,
-    every exercise an error saying why, and the class goes on."""
-    with tempfile.TemporaryDirectory(prefix="grade-") as tmp:
+    ``book`` as soon as they are graded, with their days late from ``late`` ``{safe name:
+    days}``; a student whose grading fails is that student's row, every exercise an error
+    saying why, and the class goes on. ``progress``: show a progress bar on stderr."""
+    from tqdm import tqdm
+
+    late = late or {}
+    with tempfile.TemporaryDirectory(prefix="grade-") as tmp, \
+            tqdm(total=len(students), unit="student", disable=not progress, file=sys.stderr,
+                 dynamic_ncols=True, desc="grading") as bar:
         library = Path(tmp) / "release"
         edition.build(library, release.name)
         with ThreadPoolExecutor(max_workers=settings.jobs) as pool:
@@ -173,9 +227,37 @@ def grade_class(students, release, book, settings):
                     graded = future.result()
                 except Exception as error:              # the grader's own failure
                     graded = verdicts.failed(release, error)
-                book.add(student, graded, settings.sandbox)
-                correct = sum(status == "correct" for status, _ in graded.verdicts.values())
-                print(f"{student.safe}: {correct} of {len(graded.verdicts)} correct", flush=True)
+                book.add(student, graded, settings.sandbox, late.get(student.safe, 0),
+                         no_notebook_note(student, release.notebooks))
+                earned, most, _ = gradebook.points(book.rows[student.safe], book.policy)
+                bar.write(f"{student.safe}: {earned:g} of {most:g} points", file=sys.stdout)
+                bar.update()
+
+
+def read_class(path, release, lms="auto"):
+    """``(students, problems)`` of the hand-ins at ``path``: a folder per student
+    (`course.intake`) or an LMS's download (`course.downloads`); UsageError if there are none."""
+    try:
+        layout = downloads.layout(path) if lms == "auto" else (None if lms == "folders" else lms)
+        if layout is None:
+            students, problems = intake.collect(path, list(release.notebooks))
+        else:
+            students, problems = downloads.collect(path, list(release.notebooks), layout)
+    except (ValueError, OSError) as error:
+        raise UsageError(str(error)) from None
+    if not students:
+        raise UsageError(f"{path}: no hand-ins in it (expected a folder per student, or a "
+                         "Canvas or Moodle download)" + (f"; {problems[0]}" if problems else ""))
+    return students, problems
+
+
+def lateness(students, policy, times):
+    """``{safe name: days late}`` by ``policy`` (`course.late.Policy`), from ``times``
+    ``{student: submitted}`` or what the download said."""
+    def submitted(s):
+        return next((times[k] for k in (s.name, s.safe, s.lms_id) if k and k in times),
+                    s.submitted)
+    return {s.safe: policy.days_late(submitted(s), s.late) for s in students}
 
 
 def main(argv=None):
@@ -183,16 +265,33 @@ def main(argv=None):
     check_paths(args)
     release = edition.RELEASES[args.release]
     view = view_for(release, not args.no_sandbox)
-    students, problems = intake.collect(args.submissions, list(release.notebooks))
-    if not students:
-        raise UsageError(f"{args.submissions}: no student folders in it")
+    students, problems = read_class(args.submissions, release, args.lms)
     for problem in problems:
         print(f"not graded: {problem}", file=sys.stderr)
-    ids = [e.id for e in of_release(release)]
-    book = gradebook.Book(args.out, ids, args.feedback, resume=args.resume)
-    todo = [s for s in students if s.safe not in book.grades]
+    try:
+        policy = late.Policy(args.due, args.late_penalty, args.late_cap)
+        times = late.read_times(args.times) if args.times else {}
+    except (ValueError, OSError) as error:
+        raise UsageError(str(error)) from None
+    book = gradebook.Book(args.out, of_release(release), args.feedback,
+                          resume=args.resume or bool(args.only), policy=policy)
+    if args.only:
+        todo = [s for s in students if args.only in (s.name, s.safe, s.lms_id)]
+        if not todo:
+            raise UsageError(f"--only {args.only!r}: no such student in {args.submissions} "
+                             f"(expected a folder name, gradebook name or LMS id, such as "
+                             f"{students[0].safe!r})")
+        book.rows.pop(todo[0].safe, None)
+    else:
+        todo = [s for s in students if s.safe not in book.rows]
+    for student in todo:
+        note = no_notebook_note(student, release.notebooks)
+        if note:
+            print(f"{student.safe} ({student.name}): {note}", file=sys.stderr)
     book.write()
-    grade_class(todo, release, book, Settings(args.jobs, limits(args), not args.no_sandbox, view))
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    grade_class(todo, release, book, Settings(args.jobs, limits(args), not args.no_sandbox, view),
+                lateness(todo, policy, times), progress)
     print(f"gradebook: {args.out}" + ("" if not args.no_sandbox else
                                       " (graded WITHOUT A SANDBOX)"), file=sys.stderr)
 

@@ -2,6 +2,14 @@
 (plain text), as each student is graded (:class:`Book`), and the rows of an earlier gradebook,
 to resume from.
 
+The gradebook's columns: ``student`` (a name safe for a spreadsheet), ``folder`` (the hand-in
+as it is named), ``lms`` and ``lms_id`` (where it came from, for `course.export`), one status
+column per exercise, ``correct`` and ``of``, ``points`` and ``max_points`` (after the late
+penalty), ``partial_credit`` (``3.4=0.875`` for each exercise earning part of its points,
+`course.exercises.PARTIAL_CREDIT`), and with a due date ``late_days``, ``penalty`` and
+``policy``; then ``note`` (a hand-in in which no notebook of the release was found says so
+here) and ``sandbox``.
+
 Every file is written atomically (a temporary file, then a rename), and the gradebook again
 after each student: a crash or a Ctrl+C leaves the students graded so far, and ``--resume``
 goes on from them.
@@ -10,50 +18,105 @@ goes on from them.
 import csv
 import io
 import unicodedata
+from dataclasses import dataclass, field
 
-from .exercises import STATUSES, exercise
+from .exercises import STATUSES
+from .late import Policy
 from .notebooks import write_atomic
 from .verdicts import Graded
 
 
-class Book:
-    """The gradebook at ``out`` (and the feedback folder, if any), kept as students finish."""
+@dataclass(frozen=True)
+class Row:
+    """One student's row: their grading, and what the gradebook says beside it."""
 
-    def __init__(self, out, ids, feedback_dir=None, resume=False):
-        self.out, self.ids, self.feedback_dir = out, ids, feedback_dir
-        self.grades, self.sandboxed, self.folders = previous(out, ids) if resume else ({}, {}, {})
+    graded: Graded
+    folder: str
+    sandboxed: bool = True
+    lms: str = ""
+    lms_id: str = ""
+    late_days: int | None = 0
+    note: str = ""
+    exercises: tuple = field(default=(), compare=False)
+
+    def score(self):
+        """The points earned, before any late penalty."""
+        return sum(self.graded.earned(e) for e in self.exercises)
+
+
+def no_notebook_note(student, notebooks):
+    """The gradebook's note for a hand-in with no notebook of the release, naming what it held;
+    "" if a notebook was found."""
+    if student.notebooks:
+        return ""
+    refused = [p for p in student.problems if not p.endswith(": not found")]
+    if refused:
+        return "NO NOTEBOOK OF THE RELEASE COULD BE READ: " + "; ".join(refused)
+    held = ", ".join(student.files) if student.files else "nothing readable"
+    return (f"NO NOTEBOOK OF THE RELEASE FOUND: expected {', '.join(notebooks)} "
+            f"(not renamed); handed in: {held}")
+
+
+class Book:
+    """The gradebook at ``out`` (and the feedback folder, if any), kept as students finish:
+    ``exercises`` its columns, ``policy`` the late policy (`course.late.Policy`)."""
+
+    def __init__(self, out, exercises, feedback_dir=None, resume=False, policy=Policy()):
+        self.out, self.exercises, self.feedback_dir = out, tuple(exercises), feedback_dir
+        self.policy = policy
+        self.rows = previous(out, self.exercises) if resume else {}
         out.parent.mkdir(parents=True, exist_ok=True)
         if feedback_dir is not None:
             feedback_dir.mkdir(parents=True, exist_ok=True)
 
-    def add(self, student, graded, sandboxed):
+    def add(self, student, graded, sandboxed, late_days=0, note=""):
         """One `course.intake.Student` graded: their feedback written, the gradebook written
         again."""
-        self.grades[student.safe] = graded
-        self.sandboxed[student.safe] = sandboxed
-        self.folders[student.safe] = student.name
+        row = Row(graded, student.name, sandboxed, student.lms, student.lms_id, late_days, note,
+                  self.exercises)
+        self.rows[student.safe] = row
         if self.feedback_dir is not None:
             write_atomic(self.feedback_dir / f"{student.safe}.txt",
-                         feedback(student.safe, graded, sandboxed))
+                         feedback(student.safe, row, self.policy))
         self.write()
 
     def write(self):
-        write_atomic(self.out, text(dict(sorted(self.grades.items())), self.ids, self.sandboxed,
-                                    self.folders))
+        write_atomic(self.out, text(dict(sorted(self.rows.items())), self.exercises, self.policy))
 
 
-def text(grades, ids, sandboxed, folders=None):
-    """The gradebook as CSV text: student (the safe name), folder (the hand-in's folder as it
-    is named, made safe for a spreadsheet only), one column per exercise, correct, of,
-    sandbox."""
+def points(row, policy):
+    """``(points after the late penalty, max points, penalty)`` of a `Row`."""
+    most = sum(e.points for e in row.exercises)
+    score = row.score()
+    penalty = policy.penalty(row.late_days, score, most)
+    return score - penalty, most, penalty
+
+
+def _number(x):
+    return f"{round(x, 4):g}"
+
+
+def text(rows, exercises, policy=Policy()):
+    """The gradebook as CSV text (the columns are in the module's docstring)."""
+    ids = [e.id for e in exercises]
+    lms = any(row.lms for row in rows.values())
+    late = policy.due is not None
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["student", "folder", *ids, "correct", "of", "sandbox"])
-    for student, graded in grades.items():
-        statuses = [graded.verdicts[i][0] for i in ids]
-        writer.writerow([student, cell((folders or {}).get(student, student)), *statuses,
-                         statuses.count("correct"), len(ids),
-                         "yes" if sandboxed.get(student, True) else "NO"])
+    writer.writerow(["student", "folder", *(["lms", "lms_id"] if lms else []), *ids, "correct",
+                     "of", "points", "max_points", "partial_credit",
+                     *(["late_days", "penalty", "policy"] if late else []), "note", "sandbox"])
+    for student, row in rows.items():
+        statuses = [row.graded.verdicts[i][0] for i in ids]
+        earned, most, penalty = points(row, policy)
+        partial = " ".join(f"{e.id}={_number(row.graded.credit[e.id])}" for e in exercises
+                           if 0 < row.graded.credit.get(e.id, 0) < 1)
+        writer.writerow([student, cell(row.folder), *([row.lms, row.lms_id] if lms else []),
+                         *statuses, statuses.count("correct"), len(ids), _number(earned),
+                         _number(most), partial,
+                         *([("" if row.late_days is None else row.late_days), _number(penalty),
+                            str(policy)] if late else []),
+                         cell(row.note), "yes" if row.sandboxed else "NO"])
     return out.getvalue()
 
 
@@ -65,35 +128,63 @@ def cell(name):
     return "'" + text if text.startswith(("=", "+", "-", "@")) else text
 
 
-def feedback(student, graded, use_sandbox):
-    """One student's feedback, in plain text: every exercise's verdict and message, then the
-    cells that raised."""
+def _points(x):
+    return f"{_number(x)} point{'' if x == 1 else 's'}"
+
+
+def feedback(student, row, policy=Policy()):
+    """One student's feedback, in plain text: the points, the late penalty if any, every
+    exercise's verdict, points and message, then the cells that raised."""
+    graded = row.graded
     verdicts = graded.verdicts
+    earned, most, penalty = points(row, policy)
     correct = sum(status == "correct" for status, _ in verdicts.values())
-    lines = [f"HW1 feedback: {student}", "", f"{correct} of {len(verdicts)} exercises correct.", ""]
-    if not use_sandbox:
+    lines = [f"HW1 feedback: {student}", "",
+             f"{_points(earned)} of {_number(most)}; {correct} of {len(verdicts)} exercises "
+             "correct.", ""]
+    if policy.due is not None:
+        if row.late_days:
+            lines += [f"Handed in {row.late_days} day{'s' if row.late_days > 1 else ''} late: "
+                      f"{_points(penalty)} off ({policy}).", ""]
+        elif row.late_days is None:
+            lines += [f"When this was handed in is not known: no late penalty ({policy}).", ""]
+    if row.note:
+        lines += [row.note, ""]
+    if not row.sandboxed:
         lines += ["GRADED WITHOUT A SANDBOX (--no-sandbox).", ""]
-    for id, (status, message) in verdicts.items():
-        e = exercise(id)
-        lines += [f"Exercise {id} ({e.notebook}): {status}", f"  {message}", ""]
+    for e in row.exercises:
+        status, message = verdicts[e.id]
+        lines += [f"Exercise {e.id} ({e.notebook}): {status}, "
+                  f"{_points(graded.earned(e))} of {_number(e.points)}", f"  {message}", ""]
     if graded.notes:
         lines += ["Cells that raised an error (the cells after each still ran):",
                   *(f"  {note}" for note in graded.notes), ""]
     return "\n".join(lines)
 
 
-def previous(out, ids):
-    """The rows of an earlier gradebook at ``out``, ``{student: {id: (status, "")}}`` (--resume)."""
+def previous(out, exercises):
+    """The rows of an earlier gradebook at ``out``, ``{student: Row}`` (--resume, --only); a
+    row that does not have every exercise's column with a known status is left out."""
     try:
         with open(out, encoding="utf-8", newline="") as f:
-            rows = list(csv.DictReader(f))
+            found = list(csv.DictReader(f))
     except FileNotFoundError:
-        return {}, {}, {}
-    grades, sandboxed, folders = {}, {}, {}
-    for row in rows:
-        if set(ids) <= set(row) and all(row[i] in STATUSES for i in ids):
-            grades[row["student"]] = Graded({i: (row[i], "(graded before; --resume)")
-                                             for i in ids})
-            sandboxed[row["student"]] = row.get("sandbox") != "NO"
-            folders[row["student"]] = row.get("folder", row["student"])
-    return grades, sandboxed, folders
+        return {}
+    ids = [e.id for e in exercises]
+    rows = {}
+    for r in found:
+        if not (set(ids) <= set(r) and all(r[i] in STATUSES for i in ids)):
+            continue
+        credit = {}
+        for part in (r.get("partial_credit") or "").split():
+            id, _, value = part.partition("=")
+            if id in ids:
+                credit[id] = float(value)
+        graded = Graded({i: (r[i], "(graded before; --resume)") for i in ids}, credit=credit)
+        days = r.get("late_days", "0")
+        rows[r["student"]] = Row(graded, r.get("folder", r["student"]), r.get("sandbox") != "NO",
+                                 r.get("lms", ""), r.get("lms_id", ""),
+                                 int(days) if days.isdigit() else (None if days == "" else 0),
+                                 r.get("note", ""), tuple(exercises))
+    return rows
+

@@ -26,9 +26,10 @@ import stat
 import unicodedata
 from collections import deque
 from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 
-__all__ = ["Student", "collect", "safe_name", "MAX_ENTRIES"]
+__all__ = ["Student", "collect", "safe_name", "read_file", "assign_safe_names", "MAX_ENTRIES"]
 
 MAX_ENTRIES = 10_000
 """Entries visited below one student's folder at most (a deeper search is reported)."""
@@ -50,12 +51,25 @@ class Student:
         ``{notebook file name: text}`` for each notebook found and read.
     problems : list of str
         One line per notebook missing or refused, or other trouble in the folder.
+    lms, lms_id : str
+        For a hand-in read from an LMS's download (`course.downloads`): which LMS ("canvas",
+        "moodle") and the student's id there, kept for the way back (`course.export`).
+    late, submitted
+        Whether the download marks the hand-in late (Canvas's ``_LATE``), and when it was
+        handed in, if the download says (Moodle's file times); `course.late` decides.
+    files : list of str
+        The names of the files handed in (for a hand-in with no notebook of the release).
     """
 
     name: str
     safe: str
     notebooks: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
+    lms: str = ""
+    lms_id: str = ""
+    late: bool = False
+    submitted: datetime | None = None
+    files: list = field(default_factory=list)
 
 
 def collect(submissions, notebook_names, *, max_notebook=20 * 2**20, max_folder=100 * 2**20):
@@ -87,7 +101,7 @@ def collect(submissions, notebook_names, *, max_notebook=20 * 2**20, max_folder=
         raise ValueError(f"cannot read the submissions folder {submissions}: "
                          f"{error.strerror or error}") from None
     for entry in entries:
-        shown = _show(entry.name)
+        shown = show(entry.name)
         try:
             mode = entry.stat(follow_symlinks=False).st_mode
         except OSError as error:
@@ -96,7 +110,7 @@ def collect(submissions, notebook_names, *, max_notebook=20 * 2**20, max_folder=
         if stat.S_ISLNK(mode):
             problems.append(f"{shown}: a symbolic link, not followed")
         elif not stat.S_ISDIR(mode):
-            problems.append(f"{shown}: {_kind(mode)} at the top level, not a student's folder")
+            problems.append(f"{shown}: {kind(mode)} at the top level, not a student's folder")
         elif entry.name.startswith("."):
             problems.append(f"{shown}: a dot-named folder, skipped")
         else:
@@ -107,7 +121,7 @@ def collect(submissions, notebook_names, *, max_notebook=20 * 2**20, max_folder=
                 problems.append(f"{shown}: an unreadable folder, skipped")
                 continue
             students.append(student)
-    _assign_safe_names(students)
+    assign_safe_names(students)
     students.sort(key=lambda s: s.name)
     return students, problems
 
@@ -119,7 +133,7 @@ def _scandir(path):
 
 def _read_student(folder, name, notebook_names, max_notebook, max_folder):
     student = Student(name=name, safe="")
-    found = _find(folder, set(notebook_names), student.problems)
+    found = _find(folder, set(notebook_names), student.problems, student.files)
     total = 0
     for notebook in notebook_names:
         matches = found.get(notebook)
@@ -131,10 +145,10 @@ def _read_student(folder, name, notebook_names, max_notebook, max_folder):
         if len(shallowest) > 1:
             student.problems.append(
                 f"{notebook}: found {len(shallowest)} times at the same depth; read "
-                f"{_show(str(shallowest[0].relative_to(folder)))}")
+                f"{show(str(shallowest[0].relative_to(folder)))}")
         path = shallowest[0]
-        where = _show(str(path.relative_to(folder)))
-        text, why = _read_notebook(path, max_notebook, max_folder - total)
+        where = show(str(path.relative_to(folder)))
+        text, why = read_file(path, max_notebook, max_folder - total)
         if why:
             student.problems.append(f"{where}: {why}")
             continue
@@ -143,8 +157,13 @@ def _read_student(folder, name, notebook_names, max_notebook, max_folder):
     return student
 
 
-def _find(folder, names, problems):
-    """{name: [(depth, path), ...]} by breadth-first search, never through a link."""
+FILES_LISTED = 20
+"""The names of at most this many files are kept of a hand-in (`Student.files`)."""
+
+
+def _find(folder, names, problems, files):
+    """{name: [(depth, path), ...]} by breadth-first search, never through a link; the first
+    `FILES_LISTED` file names met go to ``files``."""
     found = {}
     queue = deque([(folder, 0)])
     visited = 0
@@ -156,10 +175,10 @@ def _find(folder, names, problems):
         except PermissionError:
             if top:
                 raise
-            problems.append(f"{_show(str(current.relative_to(folder)))}: an unreadable folder")
+            problems.append(f"{show(str(current.relative_to(folder)))}: an unreadable folder")
             continue
         except OSError as error:
-            problems.append(f"{_show(str(current.relative_to(folder)))}: {error.strerror}")
+            problems.append(f"{show(str(current.relative_to(folder)))}: {error.strerror}")
             continue
         top = False
         for entry in entries:
@@ -173,20 +192,23 @@ def _find(folder, names, problems):
             try:
                 if entry.is_dir(follow_symlinks=False):
                     queue.append((Path(entry.path), depth + 1))
+                elif len(files) < FILES_LISTED:
+                    files.append(show(str(Path(entry.path).relative_to(folder)))[1:-1])
             except OSError:
                 continue
     return found
 
 
-def _read_notebook(path, max_notebook, budget):
-    """(text, None) or (None, why it is refused)."""
+def read_file(path, max_notebook, budget):
+    """(text, None) or (None, why it is refused): a regular file, never through a link, at
+    most ``min(max_notebook, budget)`` bytes, UTF-8."""
     try:
         before = os.lstat(path)
     except OSError as error:
         return None, f"cannot be examined ({error.strerror})"
     if not stat.S_ISREG(before.st_mode):
-        return None, f"{_kind(before.st_mode)}, refused"
-    refused = _too_big(before, max_notebook, budget)
+        return None, f"{kind(before.st_mode)}, refused"
+    refused = too_big(before, max_notebook, budget)
     if refused:
         return None, refused
     try:
@@ -198,7 +220,7 @@ def _read_notebook(path, max_notebook, budget):
         if not stat.S_ISREG(info.st_mode) or (info.st_dev, info.st_ino) != (before.st_dev,
                                                                           before.st_ino):
             return None, "changed while it was read, refused"
-        refused = _too_big(info, max_notebook, budget)
+        refused = too_big(info, max_notebook, budget)
         if refused:
             return None, refused
         limit = min(max_notebook, budget)
@@ -222,7 +244,8 @@ def _read_notebook(path, max_notebook, budget):
         return None, "not UTF-8 text, refused"
 
 
-def _too_big(info, max_notebook, budget):
+def too_big(info, max_notebook, budget):
+    """Why a file of ``info.st_size`` bytes (or a zip entry's) is refused, or None."""
     size = info.st_size  # what reading would return, holes included
     if size > max_notebook:
         sparse = "; a sparse file" if info.st_blocks * 512 < size // 2 else ""
@@ -237,7 +260,7 @@ def _mib(n):
     return f"{n / 2**20:.1f} MiB"
 
 
-def _kind(mode):
+def kind(mode):
     for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISLNK, "a symbolic link"),
                        (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),
                        (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
@@ -247,7 +270,7 @@ def _kind(mode):
     return "a special file"
 
 
-def _show(name):
+def show(name):
     """A name fit for one line of a report (repr: newlines and controls escaped)."""
     text = repr(name)
     return text if len(text) <= 200 else text[:197] + "..."
@@ -274,7 +297,7 @@ def safe_name(name):
     return text[:MAX_SAFE]
 
 
-def _assign_safe_names(students):
+def assign_safe_names(students):
     """Unique safe names; a folder whose name is already safe keeps it (``x_y`` stays ``x_y``,
     and ``x,y`` becomes ``x_y-2``, not the other way round)."""
     taken = set()

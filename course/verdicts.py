@@ -10,7 +10,7 @@ or where its code imports a package the release does not have.
 
 import ast
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from . import values
 from .notebooks import nbformat
@@ -27,11 +27,19 @@ def _one_line(text, limit=MESSAGE):
 
 @dataclass(frozen=True)
 class Graded:
-    """One student's grading: ``verdicts`` ``{exercise id: (status, message)}``, and ``notes``,
-    a line for each cell that raised (whether or not an exercise was its)."""
+    """One student's grading: ``verdicts`` ``{exercise id: (status, message)}``, ``notes``, a
+    line for each cell that raised (whether or not an exercise was its), and ``credit``
+    ``{exercise id: fraction of its points earned}`` (`course.exercises.credit`; an id not in
+    it earns all its points if correct, else none)."""
 
     verdicts: dict
     notes: tuple = ()
+    credit: dict = field(default_factory=dict)
+
+    def earned(self, e):
+        """The points of exercise ``e`` (an `course.exercises.Exercise`) this grading gives."""
+        status = self.verdicts[e.id][0]
+        return e.points * self.credit.get(e.id, 1.0 if status == "correct" else 0.0)
 
 
 def _decoded(data):
@@ -176,20 +184,21 @@ def verdict(e, student, handed):
     if e.notebook not in handed:
         refused = [p for p in student.problems  # refused, not merely absent
                    if e.notebook in p and p != f"{e.notebook}: not found"]
-        return ("error", refused[0]) if refused else ("missing", f"{e.notebook} was not handed in")
+        return ("error", refused[0], 0.0) if refused else \
+            ("missing", f"not handed in: {e.notebook}", 0.0)
     notebook = handed[e.notebook]
     if not notebook.result.ran:
-        return "error", f"{e.notebook}: {notebook.result.why}"
+        return "error", f"{e.notebook}: {notebook.result.why}", 0.0
     own = notebook.raised(e)
     if own:
-        return "error", f"{own[0]} raised {own[1]}"
+        return "error", f"{own[0]} raised {own[1]}", 0.0
     unrun = notebook.unrun(e)
     if unrun:
-        return "error", unrun
+        return "error", unrun, 0.0
     needed = [*e.answers, *(name for name, _ in e.given)]   # all of this notebook's
     bad = [a for a in needed if a in notebook.unreadable]
     if bad:
-        return "error", f"{bad[0]} could not be read: {notebook.unreadable[bad[0]]}"
+        return "error", f"{bad[0]} could not be read: {notebook.unreadable[bad[0]]}", 0.0
     absent = [a for a in needed if a not in notebook.values]
     if absent:
         return _undefined(absent[0], notebook)
@@ -202,32 +211,49 @@ def _undefined(name, notebook):
     assigns it raised, else not attempted."""
     raised = notebook.raised(assigning=name)
     if raised:
-        return "error", f"{name} was never defined: {raised[0]} raised {raised[1]}"
-    return "not attempted", f"not attempted yet: the notebook defines no {name}"
+        return "error", f"{name} was never defined: {raised[0]} raised {raised[1]}", 0.0
+    return "not attempted", f"no answer: the notebook defines no {name}", 0.0
 
 
-def _final(status, message, release):
-    """The verdict as the gradebook keeps it: a known status, one line, and a package the
-    release does not have named as such (an error, whatever the check said)."""
+def _no_answer(message):
+    """A self-check's "not attempted yet: replace the None with ..." in the words of a grade,
+    given after the due date: "no answer: the answer cell still holds None; it asked for ..."."""
+    rest = message.removeprefix("not attempted yet").lstrip(": ")
+    if rest.startswith("replace the None with "):
+        rest = "the answer cell still holds None; it asked for " + rest[len("replace the None with "):]
+    return "no answer" + (f": {rest}" if rest else "")
+
+
+def _final(status, message, credit, release):
+    """The verdict as the gradebook keeps it: a known status, one line, a package the release
+    does not have named as such (an error, whatever the check said), and an answer left None
+    in the words of a grade, not of the self-check."""
     package = missing_package(message)
     if package:
         status, message = "error", (f"{package} is not part of the {release.name} release's "
                                     f"environment: grading runs only the packages it installs "
                                     f"(its environment.txt); {message}")
-    return (status if status in STATUSES else "error"), _one_line(message)
+    if status not in STATUSES:
+        status = "error"
+    if status == "not attempted":
+        message = _no_answer(message)
+    return status, _one_line(message), (credit if status in ("correct", "wrong") else 0.0)
 
 
-def graded(student, handed, release):
+def graded(student, handed, release, exercises=None):
     """The `Graded` of a `course.intake.Student`, from ``handed``, ``{notebook: Handed}`` of
-    the notebooks of ``release`` they handed in."""
+    the notebooks of ``release`` they handed in, on ``exercises`` (default: the release's)."""
     notes = tuple(_one_line(f"{n}: {where} raised {error}") for n, notebook in handed.items()
                   for where, error in notebook.everything_raised())
-    return Graded({e.id: _final(*verdict(e, student, handed), release)
-                   for e in of_release(release)}, notes)
+    final = {e.id: _final(*verdict(e, student, handed), release)
+             for e in (exercises if exercises is not None else of_release(release))}
+    return Graded({id: (status, message) for id, (status, message, _) in final.items()}, notes,
+                  {id: credit for id, (_, _, credit) in final.items()})
 
 
-def failed(release, error):
+def failed(release, error, exercises=None):
     """The `Graded` of a student whose grading itself failed: every exercise an error, saying
     so (the class goes on)."""
     why = _one_line(f"grading this student failed: {type(error).__name__}: {error}")
-    return Graded({e.id: ("error", why) for e in of_release(release)})
+    return Graded({e.id: ("error", why)
+                   for e in (exercises if exercises is not None else of_release(release))})

@@ -80,7 +80,7 @@ def graded(e, namespace):
         answers[e.answers.index(e.hidden.function)] = Replay(
             e.hidden.function, e.hidden.inputs(), outcomes, variables)
     given = [sent(namespace[name]) for name, _ in e.given]
-    return judge(e, answers, given, outcomes)
+    return judge(e, answers, given, outcomes)[:2]
 
 
 @pytest.mark.parametrize("e, source, start, status", DECLARED)

@@ -50,7 +50,7 @@ def graded(e23):
     """(status, message) as grading gives them: the public check on the replayed function,
     then the hidden cases."""
     replay = Replay("e23", HIDDEN.inputs(), outcomes(e23), {"cube": CUBE})
-    return judge(E, [replay, q24(e23)], [CUBE], outcomes(e23))
+    return judge(E, [replay, q24(e23)], [CUBE], outcomes(e23))[:2]
 
 
 def examples_only(M):

@@ -30,7 +30,8 @@ def feedback(graded, student):
 def test_the_gradebook_has_a_row_per_student_and_a_column_per_exercise(graded):
     with open(graded["out"], encoding="utf-8", newline="") as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["student", "folder", *graded["ids"], "correct", "of", "sandbox"]
+    assert rows[0] == ["student", "folder", *graded["ids"], "correct", "of", "points",
+                       "max_points", "partial_credit", "note", "sandbox"]
     assert [r[1] for r in rows[1:]] == [r[0] for r in rows[1:]]      # the folders are safe names
     assert [r[0] for r in rows[1:]] == sorted(graded["students"])
     assert {r[-1] for r in rows[1:]} == {"yes"}
@@ -69,6 +70,11 @@ def test_an_e23_that_knows_only_the_public_checks_inputs_loses_3_4_on_its_hidden
                            "right; hidden cases: ")
     assert "; the first, a random rotation: " in line
     assert [r[i] for i in graded["ids"] if i != "3.4"] == ["correct"] * (len(graded["ids"]) - 1)
+    share = float(r["partial_credit"].removeprefix("3.4="))          # course.exercises.credit
+    assert 0.5 <= share < 1 and r["partial_credit"].startswith("3.4=")
+    assert float(r["points"]) == pytest.approx(len(graded["ids"]) - 1 + share, abs=1e-4)
+    assert (f"Exercise 3.4 (03_extracting_quaternions.ipynb): wrong, "
+            f"{r['partial_credit'][4:]} points of 1") in feedback(graded, "tables")
 
 
 @pytest.mark.parametrize("package", ["scipy", "transforms3d"])
@@ -101,7 +107,7 @@ def test_no_verdict_that_is_not_correct_reads_correct(graded):
     for student in graded["students"]:
         lines = feedback(graded, student).splitlines()
         for status, message in zip(lines, lines[1:]):
-            if status.startswith("Exercise ") and not status.endswith(": correct"):
+            if status.startswith("Exercise ") and ": correct, " not in status:
                 assert not message.strip().startswith("correct"), (student, status, message)
 
 
@@ -146,20 +152,26 @@ def test_a_notebook_that_hangs_raises_or_is_corrupt_is_an_error_and_grading_goes
 def test_a_folder_with_no_notebooks_is_missing_everything(graded):
     r = row(graded, "empty")
     assert [r[i] for i in graded["ids"]] == ["missing"] * len(graded["ids"])
-    assert "01_relations.ipynb was not handed in" in feedback(graded, "empty")
+    assert "not handed in: 01_relations.ipynb" in feedback(graded, "empty")
+    loud = "NO NOTEBOOK OF THE RELEASE FOUND: expected 01_relations.ipynb"
+    assert r["note"].startswith(loud) and r["note"].endswith("handed in: notes.txt")
+    assert r["points"] == "0" and loud in feedback(graded, "empty")
+    assert f"empty (empty): {loud}" in graded["run"].stderr
 
 
 def test_feedback_gives_every_verdict_with_its_message_in_plain_text(graded):
     text = feedback(graded, "perfect")
     n = len(graded["ids"])
-    assert text.startswith(f"HW1 feedback: perfect\n\n{n} of {n} exercises correct.")
+    assert text.startswith(f"HW1 feedback: perfect\n\n{n} points of {n}; {n} of {n} exercises "
+                           "correct.")
+    assert text.count(", 1 point of 1\n  correct: ") == n
     assert text.count("\n  correct: ") == n and "Cells that raised" not in text
     assert "<" not in text and "#" not in text
 
 
 @pytest.mark.parametrize("args, message", [
     (["nowhere"], "nowhere: expected a folder of student folders"),
-    (["EMPTY"], "no student folders in it"),
+    (["EMPTY"], "no hand-ins in it"),
     (["SUBS", "--timeout", "0"], "expected a number > 0"),
     (["SUBS", "--out", "notebooks/gradebook.csv"], "refusing to write the gradebook"),
     (["SUBS", "--feedback", "notebooks"], "refusing to write --feedback files"),

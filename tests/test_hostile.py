@@ -520,7 +520,7 @@ def hostile(tmp_path_factory):
             "feedback_changed": tree_hash(feedback) != graded_feedback,
             "pack_changed": [p for p, h in pack_before.items() if tree_hash(ROOT / p) != h],
             "subs_changed": tree_hash(subs) != subs_before, "subs": subs,
-            "ids": rows[0][2:-3]}
+            "ids": rows[0][2:rows[0].index("correct")]}
 
 
 def row(hostile, safe):
@@ -617,6 +617,8 @@ def test_feedback_is_plain_text_one_line_per_message(hostile):
         lines = path.read_text("utf-8").split("\n")
         assert lines[0].startswith("HW1 feedback: ") and lines[1] == ""
         body = lines[4:]
+        while body and not body[0].startswith("Exercise "):    # a note, a paragraph, a blank
+            body = body[1:]
         if "Cells that raised an error (the cells after each still ran):" in body:
             notes = body.index("Cells that raised an error (the cells after each still ran):")
             body, raised = body[:notes], body[notes + 1:]
@@ -628,7 +630,8 @@ def test_feedback_is_plain_text_one_line_per_message(hostile):
     text = feedback(hostile, "html")
     verdicts = [line for line in text.splitlines() if line.startswith("Exercise ")]
     status = {"1.1": "error", "1.2": "not attempted"}     # its 01 has no cell for 1.2
-    assert verdicts == [f"Exercise {e.id} ({e.notebook}): {status.get(e.id, 'missing')}"
+    assert verdicts == [f"Exercise {e.id} ({e.notebook}): {status.get(e.id, 'missing')}, "
+                        f"0 points of 1"
                         for e in EXERCISES if e.notebook in RELEASES["homework"].notebooks]
 
 

@@ -78,7 +78,7 @@ def test_it_is_graded(throwaway, tmp_path):
     assert verdicts == {"right": ("correct", "correct: three squared"),
                         "wrong": ("wrong", "8 is not three squared"),
                         "blank": ("not attempted",
-                                  "not attempted yet: replace the None with three squared")}
+                                  "no answer: the answer cell still holds None; it asked for three squared")}
 
 
 def test_it_is_shown_in_the_answer_key(throwaway):
