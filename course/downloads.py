@@ -122,8 +122,8 @@ def _zip_files(path, lms, max_notebook, problems):
         if ".." in parts or name.startswith("/"):
             problems.append(f"{show(name)}: a path outside the download, refused")
             continue
-        mode = info.external_attr >> 16
-        if stat.S_ISLNK(mode) or (mode and not stat.S_ISREG(mode)):
+        mode = info.external_attr >> 16          # a Unix mode, its type bits 0 if not given
+        if stat.S_IFMT(mode) not in (0, stat.S_IFREG):
             problems.append(f"{show(name)}: {kind(mode)} in the zip, refused")
             continue
         entry = _parse(lms, parts, lambda budget, info=info: _read_entry(zf, info, max_notebook,

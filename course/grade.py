@@ -287,7 +287,8 @@ def main(argv=None):
     for student in todo:
         note = no_notebook_note(student, release.notebooks)
         if note:
-            print(f"{student.safe} ({student.name}): {note}", file=sys.stderr)
+            named = student.safe + (f" ({student.name})" if student.name != student.safe else "")
+            print(f"{named}: {note}", file=sys.stderr)
     book.write()
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     grade_class(todo, release, book, Settings(args.jobs, limits(args), not args.no_sandbox, view),

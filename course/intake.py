@@ -55,8 +55,9 @@ class Student:
         For a hand-in read from an LMS's download (`course.downloads`): which LMS ("canvas",
         "moodle") and the student's id there, kept for the way back (`course.export`).
     late, submitted
-        Whether the download marks the hand-in late (Canvas's ``_LATE``), and when it was
-        handed in, if the download says (Moodle's file times); `course.late` decides.
+        Whether the download marks the hand-in late (Canvas's ``_LATE``; None: it does not
+        say), and when it was handed in, if it says (Moodle's file times); `course.late`
+        decides.
     files : list of str
         The names of the files handed in (for a hand-in with no notebook of the release).
     """
@@ -67,7 +68,7 @@ class Student:
     problems: list = field(default_factory=list)
     lms: str = ""
     lms_id: str = ""
-    late: bool = False
+    late: bool | None = None
     submitted: datetime | None = None
     files: list = field(default_factory=list)
 

@@ -60,16 +60,17 @@ class Policy:
         cap = f", at most {self.cap:g}%" if self.cap < 100 else ""
         return f"{due}; {self.per_day:g}% of the points off per day late or part of one{cap}"
 
-    def days_late(self, submitted=None, marked_late=False):
-        """0 if on time, else the days late, counting a part of a day as one; a hand-in marked
-        late with no time is one day late; None if nothing says when it came."""
+    def days_late(self, submitted=None, marked_late=None):
+        """0 if on time, else the days late, counting a part of a day as one; with no time, a
+        hand-in marked late is one day late and one marked on time is on time
+        (``marked_late`` True or False); None if nothing says when it came."""
         if self.due is None:
             return 0
         if submitted is not None:
             submitted, due = _comparable(submitted, self.due)
             seconds = (submitted - due).total_seconds()
             return max(0, math.ceil(seconds / 86400))
-        return 1 if marked_late else None
+        return None if marked_late is None else int(marked_late)
 
     def penalty(self, days, earned, max_points):
         """The points taken off ``earned`` (of ``max_points``) for ``days`` late."""

@@ -156,7 +156,7 @@ def test_a_folder_with_no_notebooks_is_missing_everything(graded):
     loud = "NO NOTEBOOK OF THE RELEASE FOUND: expected 01_relations.ipynb"
     assert r["note"].startswith(loud) and r["note"].endswith("handed in: notes.txt")
     assert r["points"] == "0" and loud in feedback(graded, "empty")
-    assert f"empty (empty): {loud}" in graded["run"].stderr
+    assert f"empty: {loud}" in graded["run"].stderr
 
 
 def test_feedback_gives_every_verdict_with_its_message_in_plain_text(graded):
