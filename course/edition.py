@@ -1,6 +1,7 @@
 """Build a release of HW1 for students: a folder that can be handed out on its own.
 
     python -m course.edition OUTDIR [--release homework|after-due]     (default: homework)
+    python -m course.edition homework.zip --release homework          (one zip, to post)
 
 The **homework** release is what the students get when HW1 is set: notebooks 01-03, the
 homework's four steps, and a library that answers none of their exercises. It gives the
@@ -10,7 +11,9 @@ divisions) is the student's to write, and the release has no list of the 24, no 
 matrix and no answer keys; the homework's two worked examples come as their stored steps. The **after-due** release adds notebooks 04, 06 and 07 and the whole of
 quatlib, whose exercises use it. Each is made of whole modules, from the list in `RELEASES`,
 with its own environment.txt (only what its notebooks import), a pyproject.toml that installs
-just those modules, and a README that says what the release holds and what you may use.
+just those modules, and a README that says what the release holds, what you may use, how to
+install it (Windows, macOS, Linux) and what to hand in. Each notebook's metadata carries the
+release's version (`stamp`): grading judges a hand-in by the exercises of its own release.
 
 Every notebook loses its cells tagged "solution" and its speaker notes (markdown cells tagged
 "notes"), and every output, execution count and stored widget state; in the homework release
@@ -23,6 +26,11 @@ each file atomically.
 """
 
 import copy
+import hashlib
+import io
+import json
+import tempfile
+import zipfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -77,6 +85,7 @@ INSTRUCTOR_ONLY = (
     "course/sandbox/bwrap.py", "course/sandbox/limits.py", "course/sandbox/protocol.py",
     "course/sandbox/run.py", "course/sandbox/runner.py", "course/sandbox/view.py", "course/values.py",
     "course/review.py", "course/hidden.py", "course/verdicts.py", "course/gradebook.py",
+    "course/downloads.py", "course/late.py", "course/export.py",
 )
 """What no release holds: the declarations of the exercises and their answer keys and hidden
 cases, the lecture demo, and the tools."""
@@ -141,6 +150,30 @@ def _stored(cell):
     return "\n\n".join(parts)
 
 
+STAMP = "course"
+"""The key of a release notebook's metadata that holds its `stamp`."""
+
+
+def version(release):
+    """The release's version: its name and a digest of the exercises it holds, notebook by
+    notebook, so that a release with an exercise more (or less) is another version."""
+    from .exercises import exercises_of
+
+    held = {n: [e.id for e in exercises_of(n)] for n in release.notebooks}
+    digest = hashlib.sha256(json.dumps([release.name, held]).encode("utf-8")).hexdigest()
+    return f"{release.name}-{digest[:10]}"
+
+
+def stamp(release, notebook):
+    """What a release's notebook says of its release: ``{"release", "version", "exercises"}``,
+    the exercises it holds, so that grading judges a hand-in by its own release's exercises
+    (`course.grade`)."""
+    from .exercises import exercises_of
+
+    return {"release": release.name, "version": version(release),
+            "exercises": [e.id for e in exercises_of(notebook)]}
+
+
 def student_edition(nb, worked_as_code=True):
     """The student edition of notebook ``nb`` (an nbformat v4 notebook), as a new notebook."""
     nb = copy.deepcopy(nb)
@@ -171,7 +204,8 @@ def readme(release):
     hidden = "".join(f" Your function `{e.hidden.function}` of exercise {e.id} is also run on "
                      "matrices you have not seen." for e in mine if e.hidden is not None)
     return _template("release-README.md").format(
-        release=release.name, notebooks=", ".join(Path(n).stem for n in release.notebooks),
+        release=release.name, version=version(release),
+        notebooks=", ".join(Path(n).stem for n in release.notebooks),
         notebooks_files=", ".join(f"`{n}`" for n in release.notebooks), tools=release.tools,
         hint_example=mine[0].call[:-1] + ", hint=True)", hidden=hidden)
 
@@ -198,6 +232,8 @@ def build(outdir, release="homework", notebooks=NOTEBOOKS):
                          "release holds")
     editions = {name: student_edition(given[name], release.worked_as_code)
                 for name in release.notebooks}
+    for name, nb in editions.items():
+        nb.metadata[STAMP] = stamp(release, name)
     sources = {p.name: p for p in packages()}
     library = {item: (sources[item.split("/")[0]] / item.split("/", 1)[1]).read_text(
         encoding="utf-8") for item in release.library}
@@ -214,15 +250,39 @@ def build(outdir, release="homework", notebooks=NOTEBOOKS):
     return list(editions)
 
 
+def build_zip(path, release="homework", notebooks=NOTEBOOKS):
+    """Write ``release`` as one zip at ``path``, ready to post: a folder ``HW1-<release>/``
+    holding what `build` writes. Written atomically; returns the names in the zip."""
+    path = Path(path)
+    refuse_overlap(path.parent / path.stem, "the release's zip", "homework.zip")
+    with tempfile.TemporaryDirectory(prefix="release-") as tmp:
+        top = f"HW1-{release}"
+        build(Path(tmp) / top, release, notebooks)
+        data = io.BytesIO()
+        with zipfile.ZipFile(data, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            for file in sorted(Path(tmp).rglob("*")):
+                if file.is_file():
+                    zf.write(file, file.relative_to(tmp).as_posix())
+            names = zf.namelist()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, data.getvalue())
+    return names
+
+
 def main(argv=None):
     parser = Parser(description=__doc__,
                     epilog="Notebooks are read from notebooks/ and never written.")
     parser.add_argument("outdir", nargs="?", type=Path, default=Path("student"),
-                        help="folder to write the release to (default: %(default)s)")
+                        help="folder to write the release to (default: %(default)s), or a "
+                             "file name ending in .zip to write it as one zip, ready to post")
     parser.add_argument("--release", default="homework", choices=list(RELEASES),
                         help="which release (default: %(default)s): homework when HW1 is set, "
                              "after-due once it is due")
     args = parser.parse_args(argv)
+    if args.outdir.suffix == ".zip":
+        build_zip(args.outdir, args.release)
+        print(f"{args.outdir} ({version(RELEASES[args.release])})")
+        return
     for name in build(args.outdir, args.release):
         print(args.outdir / "notebooks" / name)
     print(args.outdir / "README.md")

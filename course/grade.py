@@ -1,32 +1,44 @@
 """Grade the notebooks students handed in: each student's run in a sandbox, every verdict here.
 
     python -m course.grade SUBMISSIONS [--out gradebook.csv] [--feedback DIR] [--release NAME]
-                           [--jobs N] [--timeout SECONDS] [--resume] [--no-sandbox] [limits]
+                           [--jobs N] [--timeout SECONDS] [--resume | --only STUDENT]
+                           [--due WHEN [--late-penalty PERCENT] [--late-cap PERCENT]
+                           [--times CSV]] [--lms auto|folders|canvas|moodle] [--no-sandbox]
+                           [--progress] [limits]
 
-SUBMISSIONS/<student>/ holds one student's notebooks of the release (same file names, anywhere
-below that folder; some may be missing). For each student, in a sandbox of their own
-(`course.sandbox`: no network, its own processes, a private size-capped scratch holding only
-their notebooks, a read-only view of the release's library and Python, and limits on memory,
-CPU time, processes, file size and output), the notebooks run in order, each in a fresh
-kernel; then only the answer variables leave the sandbox, as data (`course.values`), and the
-student's functions with hidden cases are called there on cases they never saw. Here, outside
-the student's code, the data is read strictly and every exercise is judged by its public
-check and its hidden cases (`course.exercises.judge`): printed output, patched functions,
-hooks or a module of the student's own change only the student's own answer values.
+SUBMISSIONS is a folder holding one folder per student, with that student's notebooks of the
+release (same file names, anywhere below that folder; some may be missing), or an LMS's
+download of the assignment: Canvas's or Moodle's zip, or the zip unpacked
+(`course.downloads`, which keeps each student's id there for `course.export`). For each
+student, in a sandbox of their own (`course.sandbox`: no network, its own processes, a
+private size-capped scratch holding only their notebooks, a read-only view of the release's
+library and Python, and limits on memory, CPU time, processes, file size and output), the
+notebooks run in order, each in a fresh kernel; then only the answer variables leave the
+sandbox, as data (`course.values`), and the student's functions with hidden cases are called
+there on cases they never saw. Here, outside the student's code, the data is read strictly
+and every exercise is judged by its public check and its hidden cases
+(`course.exercises.judge`): printed output, patched functions, hooks or a module of the
+student's own change only the student's own answer values. The class is graded on the
+exercises of its own release, as its notebooks' stamp lists them (`release_exercises`).
 
 Each exercise is "correct", "wrong", "not attempted", "error" (the notebook raised, hung, was
-refused, or its answer could not be read) or "missing" (no such notebook handed in). The
-gradebook has one row per student (a name safe for a spreadsheet), one column per exercise,
-then correct, of and sandbox; DIR/<student>.txt gives each verdict with its message, in plain
-text. Both are written atomically. --resume keeps the rows of students already in the
-gradebook. Exit status: 0 when every submission was graded, 2 on a usage error (or when no
-sandbox can start here and --no-sandbox was not given).
+refused, or its answer could not be read) or "missing" (no such notebook handed in), and
+earns its points (`course.exercises.credit`). The gradebook (`course.gradebook`) has one row
+per student and one column per exercise, then the points and, with ``--due``, the days late
+and the penalty (`course.late`); DIR/<student>.txt gives each verdict with its points and
+message, in plain text. Both are written atomically, the gradebook again after each student.
+--resume keeps the rows of students already in the gradebook; --only regrades one. Exit
+status: 0 when the class was graded (a student who could not be is their row, every exercise
+an error saying why), 2 on a usage error (or when no sandbox can start here and --no-sandbox
+was not given).
 """
 
 import argparse
+import json
 import os
 import sys
 import tempfile
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,11 +49,13 @@ from .exercises import exercises_of, of_release
 from .notebooks import NOTEBOOKS, ROOT, Parser, UsageError, packages, run
 
 
-def grade_student(student, release, library, limits, use_sandbox, packages=None):
-    """The `Graded` of one `course.intake.Student`; ``packages``: what the sandbox's Python can
-    import (`course.sandbox.Packages`)."""
+def grade_student(student, release, library, limits, use_sandbox, packages=None,
+                  exercises=None):
+    """The `Graded` of one `course.intake.Student` on ``exercises`` (default: the release's,
+    as declared now; `release_exercises` gives those of the class's own release);
+    ``packages``: what the sandbox's Python can import (`course.sandbox.Packages`)."""
     names = [n for n in release.notebooks if n in student.notebooks]
-    mine = of_release(release)
+    mine = of_release(release) if exercises is None else list(exercises)
     exports, calls = {n: [] for n in names}, {}
     for e in mine:
         if e.notebook in names:
@@ -52,9 +66,44 @@ def grade_student(student, release, library, limits, use_sandbox, packages=None)
     results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
                                     library, limits, sandbox=use_sandbox,
                                     packages=packages) if names else {}
-    handed = {n: verdicts.Handed(student.notebooks[n], results[n], exercises_of(n))
-              for n in names}
-    return verdicts.graded(student, handed, release)
+    handed = {n: verdicts.Handed(student.notebooks[n], results[n],
+                                 [e for e in mine if e.notebook == n]) for n in names}
+    return verdicts.graded(student, handed, release, mine)
+
+
+def _stamped(text):
+    """The exercise ids a release notebook's stamp lists (`course.edition.stamp`), or None."""
+    try:
+        found = json.loads(text).get("metadata", {}).get(edition.STAMP, {}).get("exercises")
+    except (ValueError, AttributeError):
+        return None
+    return tuple(found) if isinstance(found, list) and all(isinstance(i, str) for i in found) \
+        else None
+
+
+def release_exercises(students, release):
+    """The exercises to grade the class on: for each notebook of ``release``, those the stamp
+    of the class's hand-ins lists (the class's most common one: a student who edits theirs
+    changes nothing), in the order declared; the declared ones where no hand-in has a stamp.
+    Also the lines to say: a stamp that is not the class's, an exercise no longer declared."""
+    chosen, said = [], []
+    for notebook in release.notebooks:
+        declared = exercises_of(notebook)
+        stamps = Counter(_stamped(s.notebooks[notebook]) for s in students
+                         if notebook in s.notebooks)
+        stamps.pop(None, None)
+        if not stamps:
+            chosen += declared
+            continue
+        ids = max(stamps.items(), key=lambda kv: (kv[1], kv[0] == tuple(e.id for e in declared)))[0]
+        gone = [i for i in ids if i not in {e.id for e in declared}]
+        said += [f"{notebook}: exercise {i} of the class's release is no longer declared: "
+                 "not graded" for i in gone]
+        said += [f"{s.safe}: {notebook} carries another release's stamp; graded by the "
+                 "class's" for s in students if notebook in s.notebooks
+                 and _stamped(s.notebooks[notebook]) not in (None, ids)]
+        chosen += [e for e in declared if e.id in ids]
+    return chosen, said
 
 
 def _refuse_instructor_files(path, what):
@@ -219,14 +268,14 @@ def grade_class(students, release, book, settings, late=None, progress=False):
         edition.build(library, release.name)
         with ThreadPoolExecutor(max_workers=settings.jobs) as pool:
             futures = {pool.submit(grade_student, student, release, library, settings.limits,
-                                   settings.sandbox, settings.view): student
+                                   settings.sandbox, settings.view, book.exercises): student
                        for student in students}
             for future in as_completed(futures):
                 student = futures[future]
                 try:
                     graded = future.result()
                 except Exception as error:              # the grader's own failure
-                    graded = verdicts.failed(release, error)
+                    graded = verdicts.failed(release, error, book.exercises)
                 book.add(student, graded, settings.sandbox, late.get(student.safe, 0),
                          no_notebook_note(student, release.notebooks))
                 earned, most, _ = gradebook.points(book.rows[student.safe], book.policy)
@@ -273,7 +322,10 @@ def main(argv=None):
         times = late.read_times(args.times) if args.times else {}
     except (ValueError, OSError) as error:
         raise UsageError(str(error)) from None
-    book = gradebook.Book(args.out, of_release(release), args.feedback,
+    exercises, said = release_exercises(students, release)
+    for line in said:
+        print(line, file=sys.stderr)
+    book = gradebook.Book(args.out, exercises, args.feedback,
                           resume=args.resume or bool(args.only), policy=policy)
     if args.only:
         todo = [s for s in students if args.only in (s.name, s.safe, s.lms_id)]

@@ -125,7 +125,7 @@ def present(folder):
     present from: running a deck and opening its slideshow save the notebook, which would
     leave the committed ones changed. Returns the files written."""
     folder = Path(folder)
-    refuse_overlap(folder, "a copy to present from", "lectures/")
+    refuse_overlap(folder, "a copy to present from")
     files = sorted({path for pattern in PRESENTED for path in NOTEBOOKS.glob(pattern)})
     for path in files:
         if path.suffix == ".ipynb":

@@ -25,6 +25,8 @@ from datetime import datetime, timedelta
 import pytest
 
 from conftest import ROOT, honest_sources, submission
+from course.edition import RELEASES
+from course.exercises import EXERCISES
 
 NB01 = "01_relations.ipynb"
 DUE = datetime(2026, 12, 17, 23, 59)
@@ -215,3 +217,31 @@ def test_a_flat_canvas_folder_is_read_like_its_zip(tmp_path):
     assert (jane.name, jane.lms_id, jane.late, jane.notebooks) == ("smithjane", "7", True,
                                                                    {NB01: '{"v": 2}'})
     assert any("a symbolic link, not followed" in p for p in problems)
+
+
+def test_a_class_is_graded_on_the_exercises_of_its_own_release(releases, tmp_path):
+    """Notebooks of an older release, before exercise 1.2 was added: the class is graded on
+    1.1 alone (1.2 is no column and costs no point), and one student's stamp that differs
+    from the class's changes nothing but a line said."""
+    import json
+
+    subs = tmp_path / "subs"
+    for who in ("a", "b", "c"):
+        submission(releases["homework"], subs / who, honest_sources(), [NB01])
+        path = subs / who / NB01
+        nb = json.loads(path.read_text(encoding="utf-8"))
+        assert nb["metadata"]["course"]["exercises"] == ["1.1", "1.2"]
+        if who != "c":
+            nb["metadata"]["course"]["exercises"] = ["1.1"]
+            path.write_text(json.dumps(nb), encoding="utf-8")
+    out, feedback = tmp_path / "gradebook.csv", tmp_path / "feedback"
+    run = grade(subs, "--out", out, "--feedback", feedback, "--jobs", 2)
+    assert run.returncode == 0, run.stderr
+    with open(out, encoding="utf-8", newline="") as f:
+        header = next(csv.reader(f))
+    assert header[2:header.index("correct")] == ["1.1"] + [
+        e.id for e in EXERCISES if e.notebook != NB01 and e.notebook in RELEASES["homework"].notebooks]
+    assert {s: (r["1.1"], r["max_points"]) for s, r in rows(out).items()} == \
+        {s: ("correct", "11") for s in "abc"}
+    assert "Exercise 1.2" not in (feedback / "c.txt").read_text(encoding="utf-8")
+    assert f"c: {NB01} carries another release's stamp; graded by the class's" in run.stderr

@@ -145,7 +145,8 @@ def test_solutions_and_notes_removed_everything_else_kept(releases, release):
                 assert (cell.cell_type, cell.source) == (original.cell_type, original.source)
             if cell.cell_type == "code":
                 assert cell.outputs == [] and cell.execution_count is None
-        assert nb.metadata == {k: v for k, v in instructor.metadata.items() if k != "widgets"}
+        assert nb.metadata == {**{k: v for k, v in instructor.metadata.items() if k != "widgets"},
+                               "course": edition.stamp(edition.RELEASES[release], name)}
 
 
 def test_the_homeworks_two_examples_stay_worked(releases):
@@ -319,6 +320,43 @@ def test_the_readme_says_what_a_student_may_use(releases):
                  "ql.det_exact", "plot_terms", "check(", "save_24", "load_24"):
         assert tool in readme, tool
     assert "check(" in readme and "not attempted yet" in readme and "jupyter lab" in readme
+
+
+def test_a_release_can_be_posted_as_one_zip_with_what_to_hand_in_and_how_to_install(tmp_path):
+    import zipfile
+
+    path = tmp_path / "posted" / "homework.zip"
+    done = subprocess.run([sys.executable, "-m", "course.edition", str(path), "--release",
+                           "homework"], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    version = edition.version(edition.RELEASES["homework"])
+    assert done.stdout.strip() == f"{path} ({version})"
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+        readme = zf.read("HW1-homework/README.md").decode("utf-8")
+        stamps = {n: json.loads(zf.read(f"HW1-homework/notebooks/{n}"))["metadata"]["course"]
+                  for n in edition.RELEASES["homework"].notebooks}
+    assert all(n.startswith("HW1-homework/") for n in names)
+    assert {"HW1-homework/environment.txt", "HW1-homework/pyproject.toml",
+            "HW1-homework/quatlib/__init__.py"} <= set(names)
+    for said in ("py -m venv .venv", ".venv\\Scripts\\python -m pip install -r environment.txt",
+                 "python3 -m venv .venv", "macOS", "Do not rename them", f"Version {version}.",
+                 "`01_relations.ipynb`, `02_the_24_matrices.ipynb`, "
+                 "`03_extracting_quaternions.ipynb`"):
+        assert said in readme, said
+    for notebook, stamp in stamps.items():
+        assert stamp == {"release": "homework", "version": version,
+                         "exercises": [e.id for e in exercises_of(notebook)]}
+    assert not list(tmp_path.glob("posted/.*"))              # atomic: no temporary file left
+
+
+def test_the_version_changes_with_the_exercises_a_release_holds():
+    from dataclasses import replace
+
+    homework = edition.RELEASES["homework"]
+    shorter = replace(homework, notebooks=homework.notebooks[:2])
+    assert edition.version(homework) != edition.version(shorter)
+    assert edition.version(homework) == edition.version(replace(homework))
 
 
 def test_speaker_notes_are_dropped():
