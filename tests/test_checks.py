@@ -356,7 +356,7 @@ def test_hints_come_on_request_or_on_a_repeat():
 
 
 def test_check_refuses_unknown_exercises_and_wrong_arity():
-    with pytest.raises(ValueError, match="expected an exercise id, one of 1.1, 1.2, 2.1"):
+    with pytest.raises(ValueError, match=r"expected an exercise id, one of 1\.1, [\d., ]+; got '9\.9'"):
         checks.check("9.9", None)
     with pytest.raises(ValueError, match="exercise 3.1 takes 1 answer"):
         checks.check("3.1", None, None)

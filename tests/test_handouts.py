@@ -121,7 +121,7 @@ PAGE_FACTS = """() => ({
 
 
 def pages_of(out):
-    return sorted((out / "html").rglob("*.html"))
+    return sorted(out.rglob("*.html"))
 
 
 def image_alts(nb):
@@ -133,11 +133,15 @@ def image_alts(nb):
 @browser
 def test_the_documented_command_writes_every_handout(built):
     out, _, result = built
-    expected = ({f"html/instructor/{p.stem}.html" for p in NOTEBOOKS}
-                | {f"html/student/{Path(name).stem}.html"
+    where = handouts.FOLDERS
+    expected = ({f"instructor/html/{p.stem}.html" for p in NOTEBOOKS}
+                | {f"post/html/{Path(name).stem}.html"
                    for name in edition.RELEASES["homework"].notebooks}
-                | {f"html/{name}.html" for name in handouts.PDFS}
-                | {f"{name}{suffix}.pdf" for name in handouts.PDFS for suffix in handouts.SIZES})
+                | {f"{where[name]}/html/{name}.html" for name in handouts.PDFS}
+                | {f"{where[name]}/{name}{suffix}.pdf" for name in handouts.PDFS
+                   for suffix in handouts.SIZES})
+    assert (where["homework"], where["reference-card"], where["answer-key"]) == \
+        ("post", "after-due", "instructor")            # nothing with an answer in post/
     files = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}
     assert files == expected                                    # nor any temporary file
     assert "Alternative text is missing" not in result.stderr or any(
@@ -168,7 +172,7 @@ def test_every_page_works_offline(built, chromium_page):
         assert not RAW_TEX.search(facts["text"]), (where, RAW_TEX.search(facts["text"]))
         for image in facts["images"]:
             assert image["ok"] and image["alt"] and image["alt"].strip(), (where, image)
-        if path.parent.name == "instructor":
+        if path.parent.parent.name == "instructor" and path.stem != "answer-key":
             nb = nbtools.read_notebook(ROOT / "notebooks" / (path.stem + ".ipynb"))
             assert [i["alt"] for i in facts["images"]] == image_alts(nb), where
             notes = sum("notes" in c.metadata.get("tags", []) for c in nb.cells)
@@ -180,7 +184,7 @@ def test_every_page_works_offline(built, chromium_page):
 @browser
 def test_the_student_pages_state_no_answer(built):
     out, _, _ = built
-    for path in sorted((out / "html" / "student").glob("*.html")):
+    for path in sorted((out / "post" / "html").glob("*.html")):
         soup = BeautifulSoup(path.read_text(encoding="utf-8"), "html.parser")
         for tag in soup(["style", "script"]):
             tag.decompose()
@@ -216,7 +220,7 @@ def q_text(q):
 @pytest.fixture(scope="session")
 def pdfs(built):
     out, _, _ = built
-    return {f"{name}{suffix}": pdf_text(out / f"{name}{suffix}.pdf")
+    return {f"{name}{suffix}": pdf_text(out / handouts.FOLDERS[name] / f"{name}{suffix}.pdf")
             for name in handouts.PDFS for suffix in handouts.SIZES}
 
 
@@ -236,9 +240,9 @@ def test_each_pdf_in_a4_and_letter(pdfs):
 def test_the_homework_asks_and_does_not_answer(pdfs, built):
     out, _, _ = built
     from pypdf import PdfReader
-    raw = "\n".join(p.extract_text() for p in PdfReader(out / "homework.pdf").pages)
+    raw = "\n".join(p.extract_text() for p in PdfReader(out / "post" / "homework.pdf").pages)
     assert giveaways_in(raw) == []
-    soup = BeautifulSoup((out / "html" / "homework.html").read_text(encoding="utf-8"),
+    soup = BeautifulSoup((out / "post" / "html" / "homework.html").read_text(encoding="utf-8"),
                          "html.parser")
     for tag in soup(["style", "script"]):
         tag.decompose()
@@ -449,7 +453,7 @@ def test_a_failed_build_leaves_every_file_whole(tmp_path, monkeypatch):
     """Pages written before the failure are complete, the one it failed on keeps its old
     content, and no temporary file is left."""
     out = tmp_path / "out"
-    third = out / "html" / "instructor" / "03_extracting_quaternions.html"
+    third = out / "instructor" / "html" / "03_extracting_quaternions.html"
     third.parent.mkdir(parents=True)
     third.write_text("old", encoding="utf-8")
     from course.handouts import command
@@ -459,6 +463,6 @@ def test_a_failed_build_leaves_every_file_whole(tmp_path, monkeypatch):
         handouts.build(out)
     assert third.read_text(encoding="utf-8") == "old"
     files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
-    assert files == ["html/instructor/01_relations.html", "html/instructor/02_the_24_matrices.html",
-                     "html/instructor/03_extracting_quaternions.html"]
+    assert files == ["instructor/html/01_relations.html", "instructor/html/02_the_24_matrices.html",
+                     "instructor/html/03_extracting_quaternions.html"]
     assert (out / files[0]).read_text(encoding="utf-8").rstrip().endswith("</html>")

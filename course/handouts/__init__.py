@@ -2,22 +2,21 @@
 
     python -m course.handouts [OUT] [--due TEXT]     (default: handouts/, next to notebooks/)
 
-OUT gets
+OUT gets three folders, by who may see what (`FOLDERS`):
 
-- html/instructor/NN_name.html: every notebook as committed (solutions, outputs, figures,
-  speaker notes), one standalone page each;
-- html/student/NN_name.html: every notebook of the student edition (course.edition),
-  as handed out: no solutions, no outputs, no speaker notes;
-- homework.pdf: the assignment as a student gets it (its due date, --due, or a line for it;
-  the four questions, the notation,
-  Example ① worked, the exercises of each notebook, how to open the pack and hand it in);
-  it states no answer;
-- answer-key.pdf: the 24 matrices with their q, pivot and ties, which fail with "always q_s",
-  which are gimbal-locked in ω-φ-κ, and the answer to every exercise, computed by quatlib;
-- reference-card.pdf: one page, the method (E-39, E-42, E-43, the pivots, the tie rule, the
-  conventions) and the 24 with their q: hand it out after HW1 is due;
-- each PDF in A4 (NAME.pdf) and US Letter (NAME-letter.pdf), and the page it is printed
-  from, html/NAME.html.
+- post/, to post when HW1 is set: homework.pdf, the assignment as a student gets it (its due
+  date, --due, or a line for it; the four questions, the notation, Example ① worked, the
+  exercises of each notebook, how to open the pack and hand it in; it states no answer), and
+  html/NN_name.html, every notebook of the student edition (course.edition) as handed out:
+  no solutions, no outputs, no speaker notes;
+- after-due/, to post once HW1 is due: reference-card.pdf, one page, the method (E-39, E-42,
+  E-43, the pivots, the tie rule, the conventions) and the 24 with their q;
+- instructor/, never posted: answer-key.pdf, the 24 matrices with their q, pivot and ties,
+  which fail with "always q_s", which are gimbal-locked in ω-φ-κ, and the answer to every
+  exercise, computed by quatlib; and html/NN_name.html, every notebook as committed
+  (solutions, outputs, figures, speaker notes), one standalone page each;
+- each PDF in A4 (NAME.pdf) and US Letter (NAME-letter.pdf), and beside it the page it is
+  printed from, html/NAME.html.
 
 The math is typeset at build time, by the MathJax 2.7 that jupyter-server-mathjax ships
 (HTML-CSS output, its STIX-Web fonts), in the system chromium (Playwright); the pages keep the
@@ -45,9 +44,9 @@ and :mod:`~course.handouts.command` (the build and its command line).
 """
 
 from .browser import Browser
-from .command import PDFS, SIZES, build, main
+from .command import FOLDERS, PDFS, SIZES, build, main
 from .pages import exporter, notebook_page
 from .printed import answer_key_page, cube_facts, page
 
-__all__ = ["Browser", "PDFS", "SIZES", "answer_key_page", "build", "cube_facts", "exporter",
+__all__ = ["Browser", "FOLDERS", "PDFS", "SIZES", "answer_key_page", "build", "cube_facts", "exporter",
            "main", "notebook_page", "page"]

@@ -21,6 +21,12 @@ PDFS = ("homework", "answer-key", "reference-card")
 ONE_PAGE = ("reference-card",)
 """PDFs that must fit on one page, in every size: the build fails otherwise."""
 
+FOLDERS = {"homework": "post", "student": "post", "reference-card": "after-due",
+           "answer-key": "instructor", "instructor": "instructor"}
+"""Where each handout goes, by who may see it: ``post/`` when HW1 is set (the homework, the
+student pages), ``after-due/`` once it is due (the reference card, which states the answers),
+``instructor/`` never posted (the answer key, the instructor's pages)."""
+
 
 
 def build(out, due=None):
@@ -36,9 +42,9 @@ def build(out, due=None):
         (tmp / "pages").mkdir()
 
         def notebook_pages(edition, notebooks):
-            (out / "html" / edition).mkdir(parents=True, exist_ok=True)
+            (out / FOLDERS[edition] / "html").mkdir(parents=True, exist_ok=True)
             for name, nb in notebooks.items():
-                target = f"html/{edition}/{Path(name).stem}.html"
+                target = f"{FOLDERS[edition]}/html/{Path(name).stem}.html"
                 title = f"{notebook_title(nb, name)} ({edition} edition)"
                 text = pages.notebook_page(exporter, nb, title)
                 write_atomic(out / target, browser.typeset(text, target))
@@ -56,7 +62,8 @@ def build(out, due=None):
                        "answer-key": lambda: answer_key_page(instructor, facts),
                        "reference-card": lambda: reference_card_page(facts)}
             for name, make in printed.items():
-                target = f"html/{name}.html"
+                target = f"{FOLDERS[name]}/html/{name}.html"
+                (out / FOLDERS[name] / "html").mkdir(parents=True, exist_ok=True)
                 write_atomic(out / target, browser.typeset(make(), target))
                 written.append(target)
                 for suffix, paper in SIZES.items():
@@ -67,8 +74,8 @@ def build(out, due=None):
                     if name in ONE_PAGE and pages_printed != 1:
                         raise UsageError(f"{pdf} runs to {pages_printed} pages in {paper}; "
                                          "it must fit on one")
-                    write_atomic(out / pdf, staged.read_bytes())
-                    written.append(pdf)
+                    write_atomic(out / FOLDERS[name] / pdf, staged.read_bytes())
+                    written.append(f"{FOLDERS[name]}/{pdf}")
     return written
 
 
