@@ -28,9 +28,10 @@ from datetime import datetime
 from pathlib import Path
 from types import SimpleNamespace
 
+from . import intake
 from .intake import MAX_ENTRIES, Student, assign_safe_names, kind, read_file, show, too_big
 
-__all__ = ["CANVAS", "MOODLE", "MOODLE_FOLDER", "layout", "collect"]
+__all__ = ["CANVAS", "MOODLE", "MOODLE_FOLDER", "layout", "collect", "read_class"]
 
 CANVAS = re.compile(r"(?P<name>[^_]+?)(?P<late>_LATE)?_(?P<id>\d+)_(?P<submission>\d+)_(?P<file>.+)",
                     re.DOTALL)
@@ -242,3 +243,19 @@ def _student(lms, id, files, notebook_names, max_folder):
             times.append(latest.time)
     student.submitted = max(times) if times else None
     return student
+
+
+def read_class(path, notebook_names, lms="auto"):
+    """``(students, problems)`` of the hand-ins at ``path``, however they came: a folder per
+    student (`course.intake`, ``lms="folders"``), or an LMS's download (``"canvas"``,
+    ``"moodle"``; ``"auto"``: from its names, `layout`); ValueError saying what was expected
+    if there are none."""
+    layout_ = layout(path) if lms == "auto" else (None if lms == "folders" else lms)
+    if layout_ is None:
+        students, problems = intake.collect(path, notebook_names)
+    else:
+        students, problems = collect(path, notebook_names, layout_)
+    if not students:
+        raise ValueError(f"{path}: no hand-ins in it (expected a folder per student, or a "
+                         "Canvas or Moodle download)" + (f"; {problems[0]}" if problems else ""))
+    return students, problems

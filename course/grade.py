@@ -43,7 +43,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import downloads, edition, gradebook, intake, late, sandbox, verdicts
+from . import downloads, edition, gradebook, late, sandbox, verdicts
 from .gradebook import no_notebook_note
 from .exercises import exercises_of, of_release
 from .notebooks import NOTEBOOKS, ROOT, Parser, UsageError, packages, run
@@ -283,23 +283,6 @@ def grade_class(students, release, book, settings, late=None, progress=False):
                 bar.update()
 
 
-def read_class(path, release, lms="auto"):
-    """``(students, problems)`` of the hand-ins at ``path``: a folder per student
-    (`course.intake`) or an LMS's download (`course.downloads`); UsageError if there are none."""
-    try:
-        layout = downloads.layout(path) if lms == "auto" else (None if lms == "folders" else lms)
-        if layout is None:
-            students, problems = intake.collect(path, list(release.notebooks))
-        else:
-            students, problems = downloads.collect(path, list(release.notebooks), layout)
-    except (ValueError, OSError) as error:
-        raise UsageError(str(error)) from None
-    if not students:
-        raise UsageError(f"{path}: no hand-ins in it (expected a folder per student, or a "
-                         "Canvas or Moodle download)" + (f"; {problems[0]}" if problems else ""))
-    return students, problems
-
-
 def lateness(students, policy, times):
     """``{safe name: days late}`` by ``policy`` (`course.late.Policy`), from ``times``
     ``{student: submitted}`` or what the download said."""
@@ -314,7 +297,11 @@ def main(argv=None):
     check_paths(args)
     release = edition.RELEASES[args.release]
     view = view_for(release, not args.no_sandbox)
-    students, problems = read_class(args.submissions, release, args.lms)
+    try:
+        students, problems = downloads.read_class(args.submissions, list(release.notebooks),
+                                                  args.lms)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
     for problem in problems:
         print(f"not graded: {problem}", file=sys.stderr)
     try:
@@ -346,7 +333,8 @@ def main(argv=None):
     grade_class(todo, release, book, Settings(args.jobs, limits(args), not args.no_sandbox, view),
                 lateness(todo, policy, times), progress)
     print(f"gradebook: {args.out}" + ("" if not args.no_sandbox else
-                                      " (graded WITHOUT A SANDBOX)"), file=sys.stderr)
+                                      " (graded WITHOUT A SANDBOX)")
+          + (f"; feedback: {args.feedback}" if args.feedback else ""), file=sys.stderr)
 
 
 if __name__ == "__main__":

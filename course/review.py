@@ -42,7 +42,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import edition, intake
+from . import downloads, edition
 from .notebooks import nbformat
 from . import exercises
 from .notebooks import NOTEBOOKS, Parser, UsageError, read_notebook, refuse_overlap, run, \
@@ -923,24 +923,26 @@ def main(argv=None):
     """The command: read the class, review it, write DIR/review.csv and DIR/index.html."""
     parser = Parser(description=__doc__,
                     epilog="Nothing a student wrote is run: the review only parses it.")
-    parser.add_argument("submissions", type=Path, help="a folder with one folder per student")
+    parser.add_argument("submissions", type=Path,
+                        help="a folder with one folder per student, or an LMS's download "
+                             "(Canvas's or Moodle's zip, or the zip unpacked), as course.grade "
+                             "reads it")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="the folder to write review.csv and index.html to")
     parser.add_argument("--release", default="homework", choices=list(edition.RELEASES),
                         help="the release the students worked in (default: %(default)s)")
     args = parser.parse_args(argv)
-    if not args.submissions.is_dir():
-        raise UsageError(f"{args.submissions}: expected a folder of student folders")
+    if not args.submissions.exists():
+        raise UsageError(f"{args.submissions}: expected a folder of student folders or an "
+                         "LMS's zip download; there is no such file or folder")
     refuse_overlap(args.out, "the review")
     _refuse_inside(args.out, args.submissions)
     release = edition.RELEASES[args.release]
     given = given_cells(release)
     try:
-        students, problems = intake.collect(args.submissions, list(release.notebooks))
-    except ValueError as error:
+        students, problems = downloads.read_class(args.submissions, list(release.notebooks))
+    except (ValueError, OSError) as error:
         raise UsageError(str(error)) from None
-    if not students:
-        raise UsageError(f"{args.submissions}: no student folders in it")
     for problem in problems:
         print(f"not reviewed: {problem}", file=sys.stderr)
     reviews = [review_student(student, release, given) for student in students]

@@ -245,3 +245,14 @@ def test_a_class_is_graded_on_the_exercises_of_its_own_release(releases, tmp_pat
         {s: ("correct", "11") for s in "abc"}
     assert "Exercise 1.2" not in (feedback / "c.txt").read_text(encoding="utf-8")
     assert f"c: {NB01} carries another release's stamp; graded by the class's" in run.stderr
+
+
+def test_the_review_reads_the_same_download(canvas):
+    out = canvas["tmp"] / "review"
+    run = subprocess.run([sys.executable, "-m", "course.review", str(canvas["download"]),
+                          "--out", str(out)], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stderr
+    with open(out / "review.csv", encoding="utf-8", newline="") as f:
+        reviewed = [r["student"] for r in csv.DictReader(f)]
+    assert sorted(reviewed) == ["doejohn", "leeann", "smithjane"]
