@@ -256,3 +256,22 @@ def test_the_review_reads_the_same_download(canvas):
     with open(out / "review.csv", encoding="utf-8", newline="") as f:
         reviewed = [r["student"] for r in csv.DictReader(f)]
     assert sorted(reviewed) == ["doejohn", "leeann", "smithjane"]
+
+
+def test_a_flat_moodle_folder_keeps_its_file_times_and_names(tmp_path):
+    import os
+
+    from course import downloads
+
+    flat = tmp_path / "flat"
+    flat.mkdir()
+    path = flat / f"=Jane, Smith_77_assignsubmission_file_{NB01}"
+    path.write_text("{}", encoding="utf-8")
+    when = DUE + timedelta(hours=25)
+    os.utime(path, (when.timestamp(), when.timestamp()))
+    (flat / "Jane, Smith_77_assignsubmission_onlinetext_onlinetext.html").write_text("hi")
+    assert downloads.layout(flat) == "moodle"
+    [jane], problems = downloads.collect(flat, [NB01], "moodle")
+    assert (jane.name, jane.lms_id, jane.submitted, problems) == ("=Jane, Smith", "77", when, [])
+    assert jane.safe == "'=Jane_ Smith"                  # safe for a spreadsheet, as a folder's
+    assert sorted(jane.files) == [NB01, "onlinetext.html"]
