@@ -29,7 +29,7 @@ def pytest_collection_modifyitems(items):
             group = "grading"
         elif path.name == "test_handouts.py":
             group = "handouts"
-        elif path.name == "test_lms.py":
+        elif path.name in ("test_lms.py", "test_gradescope.py"):
             group = "lms"
         else:
             continue
@@ -39,7 +39,7 @@ def pytest_collection_modifyitems(items):
 
 SLOW = ("test_browser.py", "test_handouts.py", "test_grade.py", "test_hostile.py",
         "test_sandbox.py", "test_benchmark_grading.py", "test_new_exercise.py",
-        "test_anywhere.py", "test_lms.py")
+        "test_anywhere.py", "test_lms.py", "test_gradescope.py")
 """The tests that start sandboxes, kernels by the dozen or a browser: marked ``slow``, so that
 ``pytest -m "not slow"`` is the quick loop (unit tests, doctests, every notebook under nbval)."""
 

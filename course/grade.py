@@ -49,11 +49,12 @@ from .exercises import exercises_of, of_release
 from .notebooks import NOTEBOOKS, ROOT, Parser, UsageError, packages, run
 
 
-def grade_student(student, release, library, limits, use_sandbox, packages=None,
+def grade_student(student, release, library, limits, isolation="bwrap", packages=None,
                   exercises=None):
     """The `Graded` of one `course.intake.Student` on ``exercises`` (default: the release's,
     as declared now; `release_exercises` gives those of the class's own release);
-    ``packages``: what the sandbox's Python can import (`course.sandbox.Packages`)."""
+    ``isolation`` one of `course.sandbox.ISOLATIONS`; ``packages``: what the sandbox's Python
+    can import (`course.sandbox.Packages`, bwrap only)."""
     names = [n for n in release.notebooks if n in student.notebooks]
     mine = of_release(release) if exercises is None else list(exercises)
     exports, calls = {n: [] for n in names}, {}
@@ -64,7 +65,7 @@ def grade_student(student, release, library, limits, use_sandbox, packages=None,
                 exports[e.notebook] += [v for v in e.hidden.variables if v not in exports[e.notebook]]
                 calls.setdefault(e.notebook, []).append((e.hidden.function, e.hidden.inputs()))
     results = sandbox.run_notebooks([(n, student.notebooks[n]) for n in names], exports, calls,
-                                    library, limits, sandbox=use_sandbox,
+                                    library, limits, isolation=isolation,
                                     packages=packages) if names else {}
     handed = {n: verdicts.Handed(student.notebooks[n], results[n],
                                  [e for e in mine if e.notebook == n]) for n in names}
@@ -181,8 +182,13 @@ def parser():
     group.add_argument("--times", type=Path, metavar="CSV",
                        help="when each student handed in: a CSV with the columns student and "
                             "submitted (ISO 8601); it wins over what the download says")
+    parser.add_argument("--isolation", choices=sandbox.ISOLATIONS, default="bwrap",
+                        help="how each student's code is kept apart: bwrap, the sandbox "
+                             "(default); uid, a user of its own with no namespace, for a "
+                             "container that refuses them (as root); none")
     parser.add_argument("--no-sandbox", action="store_true",
-                        help="run the students' code without a sandbox, with your permissions")
+                        help="run the students' code without a sandbox, with your "
+                             "permissions (--isolation none)")
     group = parser.add_argument_group("limits, per student and notebook")
     for option, kind, default, metavar, what in (
             ("--timeout", float, defaults.timeout, "SECONDS", "wall clock per notebook"),
@@ -227,16 +233,18 @@ def check_paths(args):
             raise UsageError(f"--feedback {args.feedback} exists and is not a folder")
 
 
-def view_for(release, use_sandbox):
-    """The release's pins as installed here (all the sandbox's Python can import), once the
-    sandbox is known to start; UsageError saying why not and what to do."""
+def view_for(release, isolation):
+    """The release's pins as installed here (all the bwrap sandbox's Python can import), once
+    the isolation is known to start; UsageError saying why not and what to do."""
     try:
         view = sandbox.Packages.from_pins(ROOT / release.environment)
-        if use_sandbox:
+        if isolation == "bwrap":
             sandbox.check_sandbox(view)
+        elif isolation == "uid":
+            sandbox.check_uid_isolation()
     except (sandbox.EnvironmentMismatch, sandbox.SandboxUnavailable) as error:
         raise UsageError(str(error)) from None
-    if not use_sandbox:
+    if isolation == "none":
         print("WARNING: grading WITHOUT A SANDBOX: the students' code runs with your "
               "permissions", file=sys.stderr)
     return view
@@ -244,12 +252,12 @@ def view_for(release, use_sandbox):
 
 @dataclass(frozen=True)
 class Settings:
-    """How a class is graded: ``jobs`` students at once, each within ``limits``, in a sandbox
-    or not, with the ``view`` of the release's packages."""
+    """How a class is graded: ``jobs`` students at once, each within ``limits``, kept apart by
+    ``isolation`` (`course.sandbox.ISOLATIONS`), with the ``view`` of the release's packages."""
 
     jobs: int
     limits: sandbox.Limits
-    sandbox: bool
+    isolation: str
     view: sandbox.Packages
 
 
@@ -264,11 +272,12 @@ def grade_class(students, release, book, settings, late=None, progress=False):
     with tempfile.TemporaryDirectory(prefix="grade-") as tmp, \
             tqdm(total=len(students), unit="student", disable=not progress, file=sys.stderr,
                  dynamic_ncols=True, desc="grading") as bar:
+        os.chmod(tmp, 0o711)                  # the uid isolation's user reaches the library
         library = Path(tmp) / "release"
         edition.build(library, release.name)
         with ThreadPoolExecutor(max_workers=settings.jobs) as pool:
             futures = {pool.submit(grade_student, student, release, library, settings.limits,
-                                   settings.sandbox, settings.view, book.exercises): student
+                                   settings.isolation, settings.view, book.exercises): student
                        for student in students}
             for future in as_completed(futures):
                 student = futures[future]
@@ -276,7 +285,7 @@ def grade_class(students, release, book, settings, late=None, progress=False):
                     graded = future.result()
                 except Exception as error:              # the grader's own failure
                     graded = verdicts.failed(release, error, book.exercises)
-                book.add(student, graded, settings.sandbox, late.get(student.safe, 0),
+                book.add(student, graded, settings.isolation, late.get(student.safe, 0),
                          no_notebook_note(student, release.notebooks))
                 earned, most, _ = gradebook.points(book.rows[student.safe], book.policy)
                 bar.write(f"{student.safe}: {earned:g} of {most:g} points", file=sys.stdout)
@@ -296,7 +305,8 @@ def main(argv=None):
     args = parser().parse_args(argv)
     check_paths(args)
     release = edition.RELEASES[args.release]
-    view = view_for(release, not args.no_sandbox)
+    isolation = "none" if args.no_sandbox else args.isolation
+    view = view_for(release, isolation)
     try:
         students, problems = downloads.read_class(args.submissions, list(release.notebooks),
                                                   args.lms)
@@ -330,9 +340,9 @@ def main(argv=None):
             print(f"{named}: {note}", file=sys.stderr)
     book.write()
     progress = sys.stderr.isatty() if args.progress is None else args.progress
-    grade_class(todo, release, book, Settings(args.jobs, limits(args), not args.no_sandbox, view),
+    grade_class(todo, release, book, Settings(args.jobs, limits(args), isolation, view),
                 lateness(todo, policy, times), progress)
-    print(f"gradebook: {args.out}" + ("" if not args.no_sandbox else
+    print(f"gradebook: {args.out}" + ("" if isolation != "none" else
                                       " (graded WITHOUT A SANDBOX)")
           + (f"; feedback: {args.feedback}" if args.feedback else ""), file=sys.stderr)
 

@@ -8,7 +8,7 @@ column per exercise, ``correct`` and ``of``, ``points`` and ``max_points`` (afte
 penalty), ``partial_credit`` (``3.4=0.875`` for each exercise earning part of its points,
 `course.exercises.PARTIAL_CREDIT`), and with a due date ``late_days``, ``penalty`` and
 ``policy``; then ``note`` (a hand-in in which no notebook of the release was found says so
-here) and ``sandbox``.
+here) and ``sandbox`` (how the student's code was kept apart: ``bwrap``, ``uid``, or ``NO``).
 
 Every file is written atomically (a temporary file, then a rename), and the gradebook again
 after each student: a crash or a Ctrl+C leaves the students graded so far, and ``--resume``
@@ -32,7 +32,7 @@ class Row:
 
     graded: Graded
     folder: str
-    sandboxed: bool = True
+    isolation: str = "bwrap"
     lms: str = ""
     lms_id: str = ""
     late_days: int | None = 0
@@ -69,10 +69,10 @@ class Book:
         if feedback_dir is not None:
             feedback_dir.mkdir(parents=True, exist_ok=True)
 
-    def add(self, student, graded, sandboxed, late_days=0, note=""):
+    def add(self, student, graded, isolation, late_days=0, note=""):
         """One `course.intake.Student` graded: their feedback written, the gradebook written
         again."""
-        row = Row(graded, student.name, sandboxed, student.lms, student.lms_id, late_days, note,
+        row = Row(graded, student.name, isolation, student.lms, student.lms_id, late_days, note,
                   self.exercises)
         self.rows[student.safe] = row
         if self.feedback_dir is not None:
@@ -116,7 +116,7 @@ def text(rows, exercises, policy=Policy()):
                          _number(most), partial,
                          *([("" if row.late_days is None else row.late_days), _number(penalty),
                             str(policy)] if late else []),
-                         cell(row.note), "yes" if row.sandboxed else "NO"])
+                         cell(row.note), "NO" if row.isolation == "none" else row.isolation])
     return out.getvalue()
 
 
@@ -150,7 +150,7 @@ def feedback(student, row, policy=Policy()):
             lines += [f"When this was handed in is not known: no late penalty ({policy}).", ""]
     if row.note:
         lines += [row.note, ""]
-    if not row.sandboxed:
+    if row.isolation == "none":
         lines += ["GRADED WITHOUT A SANDBOX (--no-sandbox).", ""]
     for e in row.exercises:
         status, message = verdicts[e.id]
@@ -182,7 +182,9 @@ def previous(out, exercises):
                 credit[id] = float(value)
         graded = Graded({i: (r[i], "(graded before; --resume)") for i in ids}, credit=credit)
         days = r.get("late_days", "0")
-        rows[r["student"]] = Row(graded, r.get("folder", r["student"]), r.get("sandbox") != "NO",
+        kept = r.get("sandbox", "bwrap")
+        rows[r["student"]] = Row(graded, r.get("folder", r["student"]),
+                                 {"NO": "none", "yes": "bwrap"}.get(kept, kept),
                                  r.get("lms", ""), r.get("lms_id", ""),
                                  int(days) if days.isdigit() else (None if days == "" else 0),
                                  r.get("note", ""), tuple(exercises))

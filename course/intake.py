@@ -29,7 +29,8 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-__all__ = ["Student", "collect", "safe_name", "read_file", "assign_safe_names", "MAX_ENTRIES"]
+__all__ = ["Student", "collect", "read_student", "safe_name", "read_file", "assign_safe_names",
+           "MAX_ENTRIES"]
 
 MAX_ENTRIES = 10_000
 """Entries visited below one student's folder at most (a deeper search is reported)."""
@@ -116,8 +117,8 @@ def collect(submissions, notebook_names, *, max_notebook=20 * 2**20, max_folder=
             problems.append(f"{shown}: a dot-named folder, skipped")
         else:
             try:
-                student = _read_student(Path(entry.path), entry.name, notebook_names,
-                                        max_notebook, max_folder)
+                student = read_student(Path(entry.path), entry.name, notebook_names,
+                                       max_notebook, max_folder)
             except PermissionError:
                 problems.append(f"{shown}: an unreadable folder, skipped")
                 continue
@@ -132,7 +133,10 @@ def _scandir(path):
         return list(it)
 
 
-def _read_student(folder, name, notebook_names, max_notebook, max_folder):
+def read_student(folder, name, notebook_names, max_notebook=20 * 2**20,
+                 max_folder=100 * 2**20):
+    """One student's `Student` from their ``folder`` (its ``safe`` name not yet given), by the
+    rules of `collect`."""
     student = Student(name=name, safe="")
     found = _find(folder, set(notebook_names), student.problems, student.files)
     total = 0

@@ -15,6 +15,7 @@ depends on the machine and on what else runs on it (the load is printed).
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -46,23 +47,29 @@ def make_class(release, folder, n, names=None):
     return counts
 
 
-def grade(submissions, out, jobs, sandbox):
-    """Grade once; (seconds, peak RSS of the grader in bytes)."""
+def grade(submissions, out, jobs, isolation):
+    """Grade once, ``--isolation`` as given; (seconds, CPU seconds of the grader and every
+    process under it, the kernels included, peak RSS of the grader in bytes)."""
     rss = out.with_suffix(".rss")
     argv = [sys.executable, "-c", WRAPPER.format(rss=str(rss)), "course.grade",
-            str(submissions), "--out", str(out), "--jobs", str(jobs)]
-    if not sandbox:
-        argv.append("--no-sandbox")
+            str(submissions), "--out", str(out), "--jobs", str(jobs), "--isolation", isolation]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.monotonic()
     subprocess.run(argv, check=True, cwd=ROOT, stdout=subprocess.DEVNULL,
                    stderr=subprocess.PIPE)
-    return time.monotonic() - start, int(rss.read_text())
+    seconds = time.monotonic() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return seconds, cpu, int(rss.read_text())
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--students", type=int, default=200, help="class size (default 200)")
     parser.add_argument("--quick", action="store_true", help="2 students: the script runs")
+    parser.add_argument("--isolation", nargs="+", default=["bwrap", "none"],
+                        choices=["bwrap", "uid", "none"],
+                        help="the grader's isolations to compare (default: bwrap none)")
     args = parser.parse_args(argv)
     n = 2 if args.quick else args.students
     jobs = os.cpu_count() or 1
@@ -78,14 +85,16 @@ def main(argv=None):
         print(f"class: {n} students ({', '.join(f'{v} {k}' for k, v in counts.items())}); "
               f"--jobs {jobs} on {os.cpu_count()} cores; load {load:.1f} before", flush=True)
         times = {}
-        for label, sandbox in (("sandbox", True), ("no sandbox", False)):
-            seconds, rss = grade(tmp / "class", tmp / f"{label.replace(' ', '-')}.csv", jobs,
-                                 sandbox)
-            times[label] = seconds
-            print(f"{label + ':':12s}{seconds / n:6.2f} s per student ({seconds:.0f} s in all); "
-                  f"grader peak RSS {rss / 2**20:.0f} MiB; load {os.getloadavg()[0]:.1f} after",
-                  flush=True)
-        print(f"sandbox cost: {times['sandbox'] / times['no sandbox']:.2f}x the time without it")
+        for isolation in args.isolation:
+            seconds, cpu, rss = grade(tmp / "class", tmp / f"{isolation}.csv", jobs, isolation)
+            times[isolation] = seconds
+            print(f"{isolation + ':':7s}{seconds / n:6.2f} s per student ({seconds:.0f} s in all), "
+                  f"{cpu / n:5.2f} CPU s per student; grader peak RSS {rss / 2**20:.0f} MiB; "
+                  f"load {os.getloadavg()[0]:.1f} after", flush=True)
+        for isolation in args.isolation:
+            if isolation != "none" and "none" in times:
+                print(f"{isolation} cost: {times[isolation] / times['none']:.2f}x the time "
+                      "without isolation")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Shared constants, helpers and settings for the quatlib tests."""
 
 import os
+import sys
 import re
 from pathlib import Path
 
@@ -278,3 +279,14 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.section("measured")
         for line in lines:
             terminalreporter.write_line(str(line))
+
+
+def reaching_python(blocked, stage):
+    """A command prefix under which another user can reach the Python installation that lies
+    below ``blocked``, a folder that user cannot enter (pyenv below a 0700 /root): a private
+    mount namespace in which ``blocked`` is an empty tmpfs holding only the installation
+    (``stage``: an empty folder to pass it through). As root; nothing changes outside it."""
+    script = ('set -e; mount --bind "$1" "$2"; mount -t tmpfs -o mode=0755,size=1m tmpfs "$3"; '
+              'mkdir -p "$1"; mount --move "$2" "$1"; shift 3; exec "$@"')
+    return ["unshare", "--mount", "--propagation", "private", "sh", "-c", script, "sh",
+            os.path.realpath(sys.base_prefix), str(stage), str(blocked)]

@@ -34,7 +34,7 @@ def test_the_gradebook_has_a_row_per_student_and_a_column_per_exercise(graded):
                        "max_points", "partial_credit", "note", "sandbox"]
     assert [r[1] for r in rows[1:]] == [r[0] for r in rows[1:]]      # the folders are safe names
     assert [r[0] for r in rows[1:]] == sorted(graded["students"])
-    assert {r[-1] for r in rows[1:]} == {"yes"}
+    assert {r[-1] for r in rows[1:]} == {"bwrap"}
     assert graded["run"].returncode == 0, graded["run"].stderr
 
 

@@ -554,7 +554,7 @@ def test_the_run_grades_every_student_and_records_its_cost(hostile, record_prope
     expected = {"control", "perfect", "shadow", "link_secret", "link_solution", "sparse",
                 *ATTACKS}
     assert len(safe_names(hostile)) == len(expected) == len(set(safe_names(hostile)))
-    assert {r[-1] for r in hostile["rows"][1:]} == {"yes"}
+    assert {r[-1] for r in hostile["rows"][1:]} == {"bwrap"}
     record_property("measured: hostile class",
                     f"{len(expected)} students graded in {hostile['seconds']:.0f} s, grader "
                     f"peak RSS {hostile['maxrss'] / 2**20:.0f} MiB, load {os.getloadavg()[0]:.1f}")

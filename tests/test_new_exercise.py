@@ -74,7 +74,7 @@ def test_it_is_graded(throwaway, tmp_path):
         handed_out.cells[3].source = source
         student = intake.Student(who, who, {NOTEBOOK: nbformat.writes(handed_out)})
         verdicts[who] = grade.grade_student(student, release, library, sandbox.Limits(timeout=60),
-                                            use_sandbox=True).verdicts["9.1"]
+                                            isolation="bwrap").verdicts["9.1"]
     assert verdicts == {"right": ("correct", "correct: three squared"),
                         "wrong": ("wrong", "8 is not three squared"),
                         "blank": ("not attempted",

@@ -806,17 +806,6 @@ def _grader_user():
     return GRADER
 
 
-def _reaching_python(blocked, stage):
-    """A command prefix under which another user can reach the Python installation that lies
-    below ``blocked``, a folder that user cannot enter (pyenv below a 0700 /root): a private
-    mount namespace in which ``blocked`` is an empty tmpfs holding only the installation
-    (``stage``: an empty folder to pass it through). As root; nothing changes outside it."""
-    script = ('set -e; mount --bind "$1" "$2"; mount -t tmpfs -o mode=0755,size=1m tmpfs "$3"; '
-              'mkdir -p "$1"; mount --move "$2" "$1"; shift 3; exec "$@"')
-    return ["unshare", "--mount", "--propagation", "private", "sh", "-c", script, "sh",
-            os.path.realpath(sys.base_prefix), str(stage), str(blocked)]
-
-
 def _reach(user, stage):
     """The command prefix that lets ``user`` run the grader: [] where it can read everything,
     else (as root) _reaching_python; skip, saying what is not readable, where neither."""
@@ -834,7 +823,8 @@ def _reach(user, stage):
             or Path(sys.base_prefix).resolve() in (blocked, Path("/"))):
         pytest.skip(f"{blocked} is not readable by {who}: make the Python installation "
                     "readable by all to grade as another user")
-    return _reaching_python(blocked, stage)
+    from conftest import reaching_python
+    return reaching_python(blocked, stage)
 
 
 def _user_class(releases, subs):
@@ -933,7 +923,7 @@ def test_an_ordinary_user_grades_a_class(graded_by_user):
     rows, ids = graded_by_user["rows"], graded_by_user["ids"]
     assert [rows["blank"][i] for i in ids] == ["not attempted"] * len(ids)
     assert [rows["honest"][i] for i in ids] == ["correct"] * len(ids)
-    assert {r["sandbox"] for r in rows.values()} == {"yes"}
+    assert {r["sandbox"] for r in rows.values()} == {"bwrap"}
 
 
 def test_the_process_limit_counts_only_the_sandboxs_own(graded_by_user):

@@ -96,8 +96,9 @@ inside.
 from .available import SandboxUnavailable, apparmor_profile, bwrap_path, check_sandbox
 from .limits import Limits
 from .protocol import NotebookResult, Variable
-from .run import run_notebooks
+from .run import ISOLATIONS, check_uid_isolation, run_notebooks
 from .view import EnvironmentMismatch, Packages
 
-__all__ = ["EnvironmentMismatch", "Limits", "NotebookResult", "Packages", "SandboxUnavailable",
-           "Variable", "apparmor_profile", "bwrap_path", "check_sandbox", "run_notebooks"]
+__all__ = ["EnvironmentMismatch", "ISOLATIONS", "Limits", "NotebookResult", "Packages", "SandboxUnavailable",
+           "Variable", "apparmor_profile", "bwrap_path", "check_sandbox", "check_uid_isolation",
+           "run_notebooks"]

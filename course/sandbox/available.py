@@ -233,6 +233,49 @@ def _world_readable(path):
     return bool(mode & 0o004) and (not os.path.isdir(path) or bool(mode & 0o001))
 
 
+def check_reachable(path, what):
+    """SandboxUnavailable unless a user of no group can reach ``path`` (``what`` it is, for
+    the message): every folder above it passable by all (a virtualenv or a library in a
+    folder only its owner can enter would stop every kernel of the uid isolation)."""
+    folder = os.path.dirname(os.path.realpath(path))
+    while True:
+        if not os.stat(folder).st_mode & 0o001:
+            raise SandboxUnavailable(f"{folder} cannot be entered by other users, so not by "
+                                     f"the user the students' code runs as; {what} {path} "
+                                     "lies below it (chmod o+x, or put it elsewhere)")
+        if folder == os.path.dirname(folder):
+            return
+        folder = os.path.dirname(folder)
+
+
+def check_unreadable(path, what):
+    """SandboxUnavailable if a user of no group could read ``path`` (``what`` it is): the uid
+    isolation hides nothing, so what the students' code must not read has to be root's alone."""
+    path = os.path.realpath(path)
+    folder = os.path.dirname(path)
+    while True:
+        if not os.stat(folder).st_mode & 0o001:
+            return                                      # a folder on the way stops them
+        if folder == os.path.dirname(folder):
+            break
+        folder = os.path.dirname(folder)
+    if os.stat(path).st_mode & 0o004:
+        raise SandboxUnavailable(f"{what} {path} is readable by other users, so by the "
+                                 "students' code in the uid isolation, which hides no file: "
+                                 "make the folder that holds it root's alone (chmod 700), as "
+                                 "the Gradescope autograder does, or use the bwrap sandbox")
+
+
+def check_interpreter_usable(python):
+    """SandboxUnavailable unless a user of no group could run ``python``: reachable
+    (`check_reachable`), readable and executable by all."""
+    path = os.path.realpath(python)
+    check_reachable(path, "the Python")
+    if os.stat(path).st_mode & 0o005 != 0o005:
+        raise SandboxUnavailable(f"{path} is not readable and executable by other users "
+                                 "(chmod o+rx)")
+
+
 def check_library_readable(library):
     for folder, dirs, files in os.walk(library):
         for path in [folder] + [os.path.join(folder, f) for f in files]:

@@ -15,12 +15,20 @@ from .limits import MARGIN, STARTUP_TIMEOUT, Limits
 from .view import Packages
 
 
+HIDDEN = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "keys.py")
+"""course/keys.py, which the uid isolation needs unreadable to the students' code."""
+
 STDERR_KEPT = 64 * 2**10
 """Bytes of the sandbox's standard error kept (for the reason of a failed run)."""
 
 
+ISOLATIONS = ("bwrap", "uid", "none")
+"""How a student's code is kept apart: ``bwrap`` (the sandbox: namespaces, the module's
+docstring), ``uid`` (no namespace needed: a user of its own, see `_run_as_user`), ``none``."""
+
+
 def run_notebooks(notebooks, exports, calls, library, limits=Limits(), *, sandbox=True,
-                  keep_executed=False, packages=None) -> dict:
+                  keep_executed=False, packages=None, isolation=None) -> dict:
     """Run one student's notebooks, each in a fresh kernel, and export what they computed.
 
     Parameters
@@ -40,7 +48,10 @@ def run_notebooks(notebooks, exports, calls, library, limits=Limits(), *, sandbo
         PYTHONPATH.
     limits : Limits, optional
     sandbox : bool, optional
-        False: run without the sandbox (see the module docstring).
+        False: run without the sandbox (see the module docstring); the same as
+        ``isolation="none"``.
+    isolation : str, optional
+        One of `ISOLATIONS` (default ``"bwrap"``, or ``"none"`` with ``sandbox=False``).
     keep_executed : bool, optional
         Return each notebook as it ran.
     packages : Packages, optional
@@ -60,14 +71,20 @@ def run_notebooks(notebooks, exports, calls, library, limits=Limits(), *, sandbo
     SandboxUnavailable
         ``sandbox=True`` and no sandbox can start here.
     """
+    isolation = isolation or ("bwrap" if sandbox else "none")
+    if isolation not in ISOLATIONS:
+        raise ValueError(f"expected isolation to be one of {', '.join(ISOLATIONS)}; got "
+                         f"{isolation!r}")
     names = _check_arguments(notebooks, exports, calls, library, packages)
     library = os.path.realpath(library)
     job = protocol.make_job(notebooks, exports, calls, limits, keep_executed)
-    run = protocol.Run(names, exports, calls, limits, keep_executed, sandbox,
+    run = protocol.Run(names, exports, calls, limits, keep_executed, isolation != "none",
                total=len(names) * (limits.timeout + STARTUP_TIMEOUT / 2) + MARGIN,
                cap=len(names) * (3 * limits.output + 2**20))
-    if sandbox:
+    if isolation == "bwrap":
         ended = _run_sandboxed(job, library, run, packages)
+    elif isolation == "uid":
+        ended = _run_as_user(job, library, run)
     else:
         ended = _run_unconfined(job, library, run)
     return protocol.results(run, *ended)
@@ -101,6 +118,58 @@ def _run_unconfined(job, library, run):
         argv = [bwrap.interpreter(), "-I", str(bwrap.RUNNER), job_path]
         env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "LANG": "C.UTF-8"}
         return _run_capped(argv, (), env, scratch, run.limits, run.total, run.cap)
+
+
+def check_uid_isolation():
+    """SandboxUnavailable unless the uid isolation can start here and hide what it must: as
+    root, with the course's own files root's alone, and a Python others can run."""
+    if os.geteuid() != 0:
+        raise available.SandboxUnavailable(
+            "the uid isolation runs each student's code as a user of its own, which needs "
+            "root: run the grader as root, or use the bwrap sandbox")
+    available.check_unreadable(HIDDEN, "the course's answer keys and hidden cases,")
+    available.check_interpreter_usable(bwrap.interpreter())
+
+
+def _run_as_user(job, library, run):
+    """Run the job with no namespace at all (``isolation="uid"``, where user namespaces are
+    refused, as in a Docker container): the runner starts as root, reads its job from a
+    folder only root can read, then becomes a uid of the run's own (`bwrap.sandbox_user`)
+    before it reads anything of the student's; the kernels run as that uid, in a scratch
+    folder only it can read, with the same rlimits and RLIMIT_NPROC counting the run's own
+    processes. What root alone can read (the course's source, its hidden cases, the job)
+    stays unreadable to the student's code, and what root alone can write (the results)
+    unwritable; the network and the machine's world-readable files are in reach, and every
+    installed package is importable. Every process of that uid is killed when the run ends."""
+    check_uid_isolation()
+    available.check_reachable(library, "the library")
+    available.check_library_readable(library)
+    uid = bwrap.sandbox_user()
+    with tempfile.TemporaryDirectory(prefix="course-uid-") as base:
+        os.chmod(base, 0o711)                     # the uid may pass, but list nothing
+        private, shared, scratch = (os.path.join(base, n) for n in ("job", "runner", "scratch"))
+        os.mkdir(private, 0o700)
+        os.mkdir(shared, 0o755)
+        os.mkdir(scratch, 0o700)
+        os.chown(scratch, uid, uid)
+        for source in (bwrap.RUNNER, bwrap.VALUES):       # copies: the pack may be unreadable
+            target = os.path.join(shared, source.name)
+            with open(target, "wb") as f:
+                f.write(source.read_bytes())
+            os.chmod(target, 0o444)
+        job.update({"drop_to": [uid, uid], "own_pid_namespace": False,
+                    "values": os.path.join(shared, "values.py"), "library": library,
+                    "scratch": scratch, "view": None})
+        job_path = os.path.join(private, "job.json")
+        with open(job_path, "w", encoding="ascii") as file:
+            json.dump(job, file, ensure_ascii=True)
+        os.chmod(job_path, 0o400)
+        argv = [bwrap.interpreter(), "-I", os.path.join(shared, "runner.py"), job_path]
+        env = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"}
+        try:
+            return _run_capped(argv, (), env, base, run.limits, run.total, run.cap)
+        finally:
+            bwrap.reap(uid)
 
 
 def _check_arguments(notebooks, exports, calls, library, packages):
