@@ -47,20 +47,61 @@ def make_class(release, folder, n, names=None):
     return counts
 
 
-def grade(submissions, out, jobs, isolation):
+class CPU:
+    """The CPU time of a command and of every process under it, however they end: a cgroup of
+    its own (cgroup v2's cpu.stat, or v1's cpuacct), as root; else what the command's waited-
+    for processes report (RUSAGE_CHILDREN: a sandbox killed before it reaped its kernels
+    hides theirs, so then it is a lower bound, and ``exact`` is False)."""
+
+    def __init__(self):
+        self.group, self.exact = None, False
+        v2, v1 = Path("/sys/fs/cgroup"), Path("/sys/fs/cgroup/cpuacct")
+        for base, usage in [(v2, "cpu.stat")] * (v2 / "cgroup.controllers").exists() + \
+                [(v1, "cpuacct.usage")] * (v1 / "cpuacct.usage").exists():
+                try:
+                    group = base / f"benchmark-grading-{os.getpid()}"
+                    group.mkdir(exist_ok=True)
+                except OSError:
+                    continue
+                if (group / usage).exists():
+                    self.group, self.usage, self.exact = group, group / usage, True
+                    break
+                group.rmdir()
+
+    def seconds(self):
+        if self.group is None:
+            used = resource.getrusage(resource.RUSAGE_CHILDREN)
+            return used.ru_utime + used.ru_stime
+        text = self.usage.read_text()
+        if self.usage.name == "cpu.stat":
+            return int(dict(line.split() for line in text.splitlines())["usage_usec"]) / 1e6
+        return int(text) / 1e9
+
+    def enter(self):
+        """For preexec_fn: put the child in the cgroup before it runs anything."""
+        if self.group is not None:
+            (self.group / "cgroup.procs").write_text(str(os.getpid()))
+
+    def close(self):
+        if self.group is not None:
+            try:
+                self.group.rmdir()
+            except OSError:
+                pass
+
+
+def grade(submissions, out, jobs, isolation, cpu):
     """Grade once, ``--isolation`` as given; (seconds, CPU seconds of the grader and every
     process under it, the kernels included, peak RSS of the grader in bytes)."""
     rss = out.with_suffix(".rss")
     argv = [sys.executable, "-c", WRAPPER.format(rss=str(rss)), "course.grade",
             str(submissions), "--out", str(out), "--jobs", str(jobs), "--isolation", isolation]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    before = cpu.seconds()
     start = time.monotonic()
     subprocess.run(argv, check=True, cwd=ROOT, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.PIPE)
+                   stderr=subprocess.PIPE, preexec_fn=cpu.enter)
     seconds = time.monotonic() - start
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-    return seconds, cpu, int(rss.read_text())
+    return seconds, cpu.seconds() - before, int(rss.read_text())
 
 
 def main(argv=None):
@@ -84,13 +125,17 @@ def main(argv=None):
         load = os.getloadavg()[0]
         print(f"class: {n} students ({', '.join(f'{v} {k}' for k, v in counts.items())}); "
               f"--jobs {jobs} on {os.cpu_count()} cores; load {load:.1f} before", flush=True)
-        times = {}
+        times, meter = {}, CPU()
+        print("CPU time: " + ("all of the grader's processes (a cgroup of their own)"
+                              if meter.exact else "a lower bound (no cgroup here)"), flush=True)
         for isolation in args.isolation:
-            seconds, cpu, rss = grade(tmp / "class", tmp / f"{isolation}.csv", jobs, isolation)
+            seconds, cpu, rss = grade(tmp / "class", tmp / f"{isolation}.csv", jobs, isolation,
+                                      meter)
             times[isolation] = seconds
             print(f"{isolation + ':':7s}{seconds / n:6.2f} s per student ({seconds:.0f} s in all), "
                   f"{cpu / n:5.2f} CPU s per student; grader peak RSS {rss / 2**20:.0f} MiB; "
                   f"load {os.getloadavg()[0]:.1f} after", flush=True)
+        meter.close()
         for isolation in args.isolation:
             if isolation != "none" and "none" in times:
                 print(f"{isolation} cost: {times[isolation] / times['none']:.2f}x the time "

@@ -12,14 +12,18 @@ HERE = Path(__file__).resolve().parent
 
 
 def test_quick_grading_benchmark_prints_both_runs_and_the_ratio():
+    """In the sandbox (bwrap) and without it (none): time and CPU per student, the ratio."""
     run = subprocess.run([sys.executable, str(HERE / "benchmark_grading.py"), "--quick"],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     lines = run.stdout.splitlines()
     assert lines[0].startswith("class: 2 students (1 blank, 1 honest, 0 wrong); --jobs ")
     number = r"\d+(\.\d+)?"
-    for label in ("sandbox:", "no sandbox:"):
+    assert lines[1].startswith("CPU time: ")
+    for label in ("bwrap:", "none:"):
         [line] = [x for x in lines if x.startswith(label)]
-        assert re.match(rf"{label} +{number} s per student \({number} s in all\); grader peak "
-                        rf"RSS {number} MiB; load {number} after$", line), line
-    assert re.fullmatch(rf"sandbox cost: {number}x the time without it", lines[-1]), lines[-1]
+        assert re.match(rf"{label} +{number} s per student \({number} s in all\), +{number} CPU "
+                        rf"s per student; grader peak RSS {number} MiB; load {number} after$",
+                        line), line
+    assert re.fullmatch(rf"bwrap cost: {number}x the time without isolation", lines[-1]), \
+        lines[-1]

@@ -5,6 +5,7 @@ student's code could reach: it is checked field by field, and a malformed line i
 never an exception."""
 
 import json
+import os
 import secrets
 from dataclasses import dataclass, field
 
@@ -75,7 +76,34 @@ def make_job(notebooks, exports, calls, limits, keep_executed):
         "timeout": float(limits.timeout), "startup_timeout": STARTUP_TIMEOUT,
         "output": int(limits.output), "keep_executed": bool(keep_executed),
         "processes": int(limits.processes), "nonce": secrets.token_hex(16),
+        "caches": caches(),
     }
+
+
+_CACHES = None
+
+
+def caches():
+    """``{path under HOME: text}`` the runner writes into each student's fresh HOME before the
+    first kernel starts: matplotlib's font list, built once here (each fresh HOME would have
+    each student's first figure build it again: about 0.25 s of CPU). Empty where matplotlib
+    is not installed."""
+    global _CACHES
+    if _CACHES is None:
+        _CACHES = {}
+        try:
+            import matplotlib
+            from matplotlib import font_manager
+        except ImportError:
+            return _CACHES
+        name = f"fontlist-v{font_manager.FontManager.__version__}.json"
+        path = os.path.join(matplotlib.get_cachedir(), name)
+        try:
+            with open(path, encoding="utf-8") as f:
+                _CACHES[f".cache/matplotlib/{name}"] = f.read()
+        except OSError:
+            pass
+    return _CACHES
 
 
 @dataclass(frozen=True)

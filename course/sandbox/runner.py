@@ -285,6 +285,13 @@ def prepare_folders(job):
     keep = {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
     os.environ.clear()
     os.environ.update(keep)
+    for name, text in (job.get("caches") or {}).items():      # built once by the grader
+        path = os.path.join(folders["home"], *name.split("/"))
+        if not name.startswith(".cache/") or ".." in name.split("/"):
+            continue
+        os.makedirs(os.path.dirname(path), mode=0o700, exist_ok=True)
+        with open(path, "w", encoding="utf-8") as file:
+            file.write(text)
     os.environ.update({
         "HOME": folders["home"], "TMPDIR": folders["tmp"], "USER": "student",
         "LOGNAME": "student", "LANG": "C.UTF-8", "PYTHONPATH": job["library"],
