@@ -29,7 +29,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from . import intake
-from .intake import MAX_ENTRIES, Student, assign_safe_names, kind, read_file, show, too_big
+from .intake import MAX_ENTRIES, TOO_MANY, Student, assign_safe_names, kind, read_file, show, too_big
 
 __all__ = ["CANVAS", "MOODLE", "MOODLE_FOLDER", "layout", "collect", "read_class"]
 
@@ -173,8 +173,7 @@ def _folder_files(path, lms, max_notebook, problems):
         for entry in entries:
             visited += 1
             if visited > MAX_ENTRIES:
-                problems.append(f"more than {MAX_ENTRIES} files and folders: the search "
-                                "stopped there")
+                problems.append(TOO_MANY)
                 return files
             here = (*parts, entry.name)
             try:

@@ -144,6 +144,21 @@ def _percent(text):
     return value
 
 
+def _late_options(group):
+    """The late-work options (`course.late`), in their group of the command line."""
+    group.add_argument("--due", type=_when, metavar="WHEN",
+                       help="the due date and time, ISO 8601 (2026-12-17T23:59): each row "
+                            "gets its days late")
+    group.add_argument("--late-penalty", type=_percent, default=0.0, metavar="PERCENT",
+                       help="percent of the points off per day late or part of one "
+                            "(default: %(default)g, lateness costs nothing)")
+    group.add_argument("--late-cap", type=_percent, default=100.0, metavar="PERCENT",
+                       help="the most the late penalty takes off, in percent (default: %(default)g)")
+    group.add_argument("--times", type=Path, metavar="CSV",
+                       help="when each student handed in: a CSV with the columns student and "
+                            "submitted (ISO 8601); it wins over what the download says")
+
+
 def parser():
     """The command line (see the module's docstring)."""
     parser = Parser(description=__doc__,
@@ -170,18 +185,7 @@ def parser():
                              "or LMS id) into the existing gradebook, keeping every other row")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                         help="show a progress bar on stderr (default: when it is a terminal)")
-    group = parser.add_argument_group("late work (course.late)")
-    group.add_argument("--due", type=_when, metavar="WHEN",
-                       help="the due date and time, ISO 8601 (2026-12-17T23:59): each row "
-                            "gets its days late")
-    group.add_argument("--late-penalty", type=_percent, default=0.0, metavar="PERCENT",
-                       help="percent of the points off per day late or part of one "
-                            "(default: %(default)g, lateness costs nothing)")
-    group.add_argument("--late-cap", type=_percent, default=100.0, metavar="PERCENT",
-                       help="the most the late penalty takes off, in percent (default: %(default)g)")
-    group.add_argument("--times", type=Path, metavar="CSV",
-                       help="when each student handed in: a CSV with the columns student and "
-                            "submitted (ISO 8601); it wins over what the download says")
+    _late_options(parser.add_argument_group("late work (course.late)"))
     parser.add_argument("--isolation", choices=sandbox.ISOLATIONS, default="bwrap",
                         help="how each student's code is kept apart: bwrap, the sandbox "
                              "(default); uid, a user of its own with no namespace, for a "

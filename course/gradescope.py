@@ -44,9 +44,7 @@ SETUP = """\
 # Gradescope runs this once, as root, when it builds the autograder's image (Ubuntu 22.04).
 set -euo pipefail
 cd /autograder/source
-if ! python3 -m venv --help >/dev/null 2>&1 || ! python3 -c "import ensurepip" 2>/dev/null; then
-    apt-get update && apt-get install -y python3-venv
-fi
+apt-get update && apt-get install -y python3-venv     # Ubuntu's python3 has no venv without it
 python3 -m venv /autograder/venv
 /autograder/venv/bin/python -m pip install --no-cache-dir -r requirements.txt
 /autograder/venv/bin/python -m pip install --no-cache-dir --no-deps --no-build-isolation -e . \\

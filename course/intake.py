@@ -29,11 +29,13 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-__all__ = ["Student", "collect", "read_student", "safe_name", "read_file", "assign_safe_names",
+__all__ = ["Student", "TOO_MANY", "collect", "read_student", "safe_name", "read_file", "assign_safe_names",
            "MAX_ENTRIES"]
 
 MAX_ENTRIES = 10_000
 """Entries visited below one student's folder at most (a deeper search is reported)."""
+
+TOO_MANY = f"more than {MAX_ENTRIES} files and folders: the search stopped there"
 
 MAX_SAFE = 100
 
@@ -189,8 +191,7 @@ def _find(folder, names, problems, files):
         for entry in entries:
             visited += 1
             if visited > MAX_ENTRIES:
-                problems.append(f"more than {MAX_ENTRIES} files and folders: "
-                                "the search stopped there")
+                problems.append(TOO_MANY)
                 return found
             if entry.name in names:
                 found.setdefault(entry.name, []).append((depth, Path(entry.path)))

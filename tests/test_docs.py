@@ -104,7 +104,7 @@ def test_every_module_and_name_imports():
 # --- command-line options ----------------------------------------------------------------
 
 TOOLS = ("course.grade", "course.edition", "course.handouts", "course.slides", "course.review",
-         "course.export")
+         "course.export", "course.gradescope")
 SCRIPTS = ("tests/benchmark.py", "tests/benchmark_grading.py")
 OTHERS = {
     # jupyter, nbconvert, uv, pip, docker, sysctl: other programs' options the docs pass on

@@ -47,6 +47,23 @@ raise RuntimeError(f"forged: {{tried}}")
 """
 
 
+HOSTILE = """\
+import os, subprocess
+held = []
+try:
+    children = [subprocess.Popen(["sleep", "60"]) for _ in range(500)]
+except OSError as error:
+    held.append(f"processes: {type(error).__name__}")
+try:
+    hog = bytearray(64 * 2**30)
+except MemoryError:
+    held.append("memory: MemoryError")
+print(held)
+"""
+"""Cells a hostile hand-in runs before its answers: 500 processes, 64 GiB. The limits stop
+both, the kernel lives on, and its right answers still count."""
+
+
 def python_prefix(stage):
     """[] where another user can reach this Python, else (as root) a mount namespace that
     lets it (pyenv below a 0700 /root), as the ordinary-user grading test does."""
@@ -86,6 +103,16 @@ def hand_in(releases, tmp, answers, names):
     return {p.name: p.read_bytes() for p in sorted(folder.glob("*.ipynb"))}
 
 
+def hostile(releases, tmp):
+    answers = {id: source for id, source in honest_sources().items()
+               if id in ("1.1", "1.2")}
+    files = hand_in(releases, tmp, answers, [NB01])
+    nb = json.loads(files[NB01])
+    nb["cells"].insert(3, {"cell_type": "code", "execution_count": None, "id": "hostile",
+                           "metadata": {}, "outputs": [], "source": HOSTILE})
+    return {NB01: json.dumps(nb).encode()}
+
+
 def forged(releases, tmp, root):
     files = hand_in(releases, tmp, {}, [NB01])
     nb = json.loads(files[NB01])
@@ -114,12 +141,13 @@ def graded(autograder, releases, tmp_path_factory):
     base = Path(tempfile.mkdtemp(prefix="gradescope-"))  # /autograder is reachable by all: only
     os.chmod(base, 0o755)                                # run_autograder's own modes stop them
     for isolation in ("bwrap", "uid"):
-        for who in ("honest", "blank", "forged"):
+        for who in ("honest", "blank", "forged", "hostile"):
             tmp = tmp_path_factory.mktemp(f"{isolation}-{who}")
             root = base / f"{isolation}-{who}" / "autograder"
             files = {"honest": lambda: hand_in(releases, tmp, honest_sources(), HOMEWORK),
                      "blank": lambda: hand_in(releases, tmp, {}, [NB01]),
-                     "forged": lambda: forged(releases, tmp, root)}[who]()
+                     "forged": lambda: forged(releases, tmp, root),
+                     "hostile": lambda: hostile(releases, tmp)}[who]()
             (tmp / "stage").mkdir()
             jobs[isolation, who] = (tree(root, autograder, files), tmp / "stage")
 
@@ -207,3 +235,12 @@ def test_the_forged_hand_in_gets_zero_and_reaches_neither_results_nor_source(gra
     time.sleep(4)
     root = Path(run.args[-1]).parent.parent
     assert json.loads((root / "results" / "results.json").read_text()) == results
+
+
+@pytest.mark.parametrize("isolation", ["bwrap", "uid"])
+def test_the_limits_hold_in_both_isolations(graded, isolation):
+    """500 processes and 64 GiB are refused; the kernel lives on, and 1.1 and 1.2 count."""
+    run, results = graded[isolation, "hostile"]
+    assert run.returncode == 0, run.stderr[-3000:]
+    check_schema(results)
+    assert results["score"] == 2, results["output"]
