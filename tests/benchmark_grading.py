@@ -1,16 +1,17 @@
-"""What the sandbox costs when grading a class: the same class graded with it and without it.
+"""What isolating the students' code costs when grading a class: the same class graded with
+each isolation asked for, back to back.
 
-    python tests/benchmark_grading.py [--students 200] [--quick]
+    python tests/benchmark_grading.py [--students 200] [--isolation bwrap none] [--quick]
 
 Builds the homework release (`python -m course.edition`), hands in a class of N students
 (in turn: the blank release, the honest route, every exercise's first wrong answer), and
-grades it twice by the documented command, back to back on this machine, with ``--jobs`` the
-number of cores: in the sandbox, then with ``--no-sandbox``. Prints the seconds per student
-of each, the sandbox's cost as their ratio, and each run's peak memory of the grader's own
-process (its children, the kernels, not counted). ``--quick`` grades 2 students who hand in
-notebook 01 only, so that tests/test_benchmark_grading.py can check in seconds that the
-script runs. No timing is judged: it
-depends on the machine and on what else runs on it (the load is printed).
+grades it once per isolation by the documented command (``--isolation``), with ``--jobs`` the
+number of cores. Prints, for each, the seconds and the CPU seconds per student (the grader
+and every process under it, kernels included: `CPU`), and the grader's own peak memory; then
+each isolation's cost as a ratio to the time without one. ``--quick`` grades 1 student who
+hands in notebook 01 only, so that tests/test_benchmark_grading.py can check in seconds that
+the script runs. No timing is judged: it depends on the machine and on what else runs on it
+(the load is printed).
 """
 
 import argparse
@@ -107,12 +108,12 @@ def grade(submissions, out, jobs, isolation, cpu):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--students", type=int, default=200, help="class size (default 200)")
-    parser.add_argument("--quick", action="store_true", help="2 students: the script runs")
+    parser.add_argument("--quick", action="store_true", help="1 student: the script runs")
     parser.add_argument("--isolation", nargs="+", default=["bwrap", "none"],
                         choices=["bwrap", "uid", "none"],
                         help="the grader's isolations to compare (default: bwrap none)")
     args = parser.parse_args(argv)
-    n = 2 if args.quick else args.students
+    n = 1 if args.quick else args.students
     jobs = os.cpu_count() or 1
     with tempfile.TemporaryDirectory(prefix="benchmark-grading-") as tmp:
         tmp = Path(tmp)
@@ -123,7 +124,7 @@ def main(argv=None):
         counts = make_class(release, tmp / "class", n,
                             ["01_relations.ipynb"] if args.quick else None)
         load = os.getloadavg()[0]
-        print(f"class: {n} students ({', '.join(f'{v} {k}' for k, v in counts.items())}); "
+        print(f"class: {n} student{'s' * (n != 1)} ({', '.join(f'{v} {k}' for k, v in counts.items())}); "
               f"--jobs {jobs} on {os.cpu_count()} cores; load {load:.1f} before", flush=True)
         times, meter = {}, CPU()
         print("CPU time: " + ("all of the grader's processes (a cgroup of their own)"

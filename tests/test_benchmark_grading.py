@@ -1,4 +1,4 @@
-"""The grading benchmark, small (``--quick``, 2 students): it runs and prints its lines.
+"""The grading benchmark, small (``--quick``, 1 student): it runs and prints its lines.
 
 Nothing is timed against a limit; run `tests/benchmark_grading.py` itself for the numbers.
 """
@@ -17,7 +17,7 @@ def test_quick_grading_benchmark_prints_both_runs_and_the_ratio():
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     lines = run.stdout.splitlines()
-    assert lines[0].startswith("class: 2 students (1 blank, 1 honest, 0 wrong); --jobs ")
+    assert lines[0].startswith("class: 1 student (1 blank, 0 honest, 0 wrong); --jobs ")
     number = r"\d+(\.\d+)?"
     assert lines[1].startswith("CPU time: ")
     for label in ("bwrap:", "none:"):

@@ -42,8 +42,9 @@ def snippets():
 PATH = re.compile(r"(?<![\w./$-])((?:\.ci|course|quatlib|tests|notebooks|environments|docs|scripts)/"
                   r"[\w./*-]*[\w*]|[\w-]+\.(?:ipynb|toml|txt|md|py|css)\b)")
 NOT_OURS = {"environment.txt", "pyproject.toml", "README.md", "results.json", "review.csv",
-            "gradebook.csv", "index.html"}
-"""File names the docs mention that live in a release, an output folder or the root."""
+            "gradebook.csv", "index.html", "requirements.txt"}
+"""File names the docs mention that live in a release, an output folder, the autograder's zip
+or the root."""
 
 
 def test_every_path_named_exists():

@@ -140,8 +140,8 @@ def graded(autograder, releases, tmp_path_factory):
     jobs = {}
     base = Path(tempfile.mkdtemp(prefix="gradescope-"))  # /autograder is reachable by all: only
     os.chmod(base, 0o755)                                # run_autograder's own modes stop them
-    for isolation in ("bwrap", "uid"):
-        for who in ("honest", "blank", "forged", "hostile"):
+    for isolation in ("bwrap", "uid"):                  # bwrap's limits: test_hostile's class
+        for who in ("honest", "blank", "forged") + ("hostile",) * (isolation == "uid"):
             tmp = tmp_path_factory.mktemp(f"{isolation}-{who}")
             root = base / f"{isolation}-{who}" / "autograder"
             files = {"honest": lambda: hand_in(releases, tmp, honest_sources(), HOMEWORK),
@@ -237,10 +237,10 @@ def test_the_forged_hand_in_gets_zero_and_reaches_neither_results_nor_source(gra
     assert json.loads((root / "results" / "results.json").read_text()) == results
 
 
-@pytest.mark.parametrize("isolation", ["bwrap", "uid"])
-def test_the_limits_hold_in_both_isolations(graded, isolation):
-    """500 processes and 64 GiB are refused; the kernel lives on, and 1.1 and 1.2 count."""
-    run, results = graded[isolation, "hostile"]
+def test_the_limits_hold_in_the_uid_isolation(graded):
+    """500 processes and 64 GiB are refused; the kernel lives on, and 1.1 and 1.2 count (in
+    the sandbox, tests/test_hostile.py's class tries these and more)."""
+    run, results = graded["uid", "hostile"]
     assert run.returncode == 0, run.stderr[-3000:]
     check_schema(results)
     assert results["score"] == 2, results["output"]

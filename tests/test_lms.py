@@ -164,21 +164,6 @@ def test_a_moodle_download_is_graded_with_its_times_and_exported_back(moodle):
     assert wrong.returncode == 2 and "not read from a Canvas download" in wrong.stderr
 
 
-def test_a_class_of_username_folders_is_exported_for_blackboard(releases, tmp_path):
-    subs = tmp_path / "subs"
-    submission(releases["homework"], subs / "jsmith", honest_sources(), [NB01])
-    submission(releases["homework"], subs / "jdoe", {}, [NB01])
-    out, path = tmp_path / "gradebook.csv", tmp_path / "blackboard.csv"
-    run = grade(subs, "--out", out, "--jobs", 2)
-    assert run.returncode == 0, run.stderr
-    done = export(out, "--to", "blackboard", "--assignment", "HW1", "--assignment-id", "_123_1",
-                  "--out", path)
-    assert done.returncode == 0, done.stderr
-    table = list(csv.reader(io.StringIO(path.read_text(encoding="utf-8"))))
-    assert table[0] == ["Last Name", "First Name", "Username", "HW1 [Total Pts: 12 Score] |_123_1"]
-    assert {r[2]: r[3] for r in table[1:]} == {"jsmith": "2", "jdoe": "0"}
-
-
 # --- the download's files, as hostile as a folder's (no sandbox needed) --------------------
 
 def test_a_hostile_zip_is_read_by_the_same_rules_as_a_folder(tmp_path):
@@ -222,7 +207,8 @@ def test_a_flat_canvas_folder_is_read_like_its_zip(tmp_path):
 def test_a_class_is_graded_on_the_exercises_of_its_own_release(releases, tmp_path):
     """Notebooks of an older release, before exercise 1.2 was added: the class is graded on
     1.1 alone (1.2 is no column and costs no point), and one student's stamp that differs
-    from the class's changes nothing but a line said."""
+    from the class's changes nothing but a line said. The class's folders are named by
+    username: its export for Blackboard follows Blackboard's rules."""
     import json
 
     subs = tmp_path / "subs"
@@ -245,6 +231,16 @@ def test_a_class_is_graded_on_the_exercises_of_its_own_release(releases, tmp_pat
         {s: ("correct", "11") for s in "abc"}
     assert "Exercise 1.2" not in (feedback / "c.txt").read_text(encoding="utf-8")
     assert f"c: {NB01} carries another release's stamp; graded by the class's" in run.stderr
+    # a class of folders named by username, as Blackboard wants it
+    path = tmp_path / "blackboard.csv"
+    done = export(out, "--to", "blackboard", "--assignment", "HW1", "--assignment-id", "_123_1",
+                  "--out", path)
+    assert done.returncode == 0, done.stderr
+    table = list(csv.reader(io.StringIO(path.read_text(encoding="utf-8"))))
+    assert table[0] == ["Last Name", "First Name", "Username", "HW1 [Total Pts: 11 Score] |_123_1"]
+    assert {r[2]: r[3] for r in table[1:]} == {"a": "1", "b": "1", "c": "1"}
+    canvas = export(out, "--to", "canvas", "--assignment", "HW1", "--out", path)
+    assert canvas.returncode == 2 and "not read from a Canvas download" in canvas.stderr
 
 
 def test_the_review_reads_the_same_download(canvas):
